@@ -1,0 +1,297 @@
+"""Parameters of the truck, boom and monitor, water and simulation (paper Table 1, Table 4).
+
+Every parameter set is a frozen dataclass validated on construction; quantities derived from
+them are properties, never stored copies. Units are in the field names (``_kg``, ``_m``,
+``_deg``, ``_n_per_m`` ...). Angles are stored in degrees as the paper prints them and exposed
+in radians by ``*_rad`` properties.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+GRAVITY_M_S2 = 9.81
+"""Standard gravity used for static loads [m/s^2]."""
+
+N_WHEELS = 6
+WHEEL_NAMES = ("front_left", "front_right", "middle_left", "middle_right", "rear_left", "rear_right")
+"""Wheel order used everywhere: odd paper index (1, 3, 5) = left, even (2, 4, 6) = right."""
+
+MIN_SAMPLES_PER_HOP_PERIOD = 20
+"""The plant step must resolve the wheel-hop period with at least this many samples, so that a
+road held constant over one plant step (zero-order hold) is a faithful input."""
+
+
+def _check_range(owner: str, name: str, value: float, lo: float, hi: float,
+                 lo_open: bool = False, hi_open: bool = False) -> None:
+    """Raise ``ValueError`` naming ``owner.name``, the value and the allowed range."""
+    ok = math.isfinite(value)
+    if ok:
+        ok = (value > lo if lo_open else value >= lo) and (value < hi if hi_open else value <= hi)
+    if not ok:
+        left = "(" if lo_open else "["
+        right = ")" if hi_open else "]"
+        raise ValueError(
+            f"{owner}.{name} = {value!r} is outside the allowed range {left}{lo}, {hi}{right}"
+        )
+
+
+def _check_positive(owner: str, name: str, value: float) -> None:
+    _check_range(owner, name, value, 0.0, math.inf, lo_open=True, hi_open=True)
+
+
+def _per_wheel(owner: str, name: str, value: Any) -> tuple[float, ...]:
+    """Validate a per-wheel tuple of 6 positive finite numbers."""
+    try:
+        values = tuple(float(v) for v in value)
+    except TypeError as exc:
+        raise TypeError(f"{owner}.{name} must be a sequence of {N_WHEELS} numbers") from exc
+    if len(values) != N_WHEELS:
+        raise ValueError(f"{owner}.{name} has {len(values)} entries; exactly {N_WHEELS} required")
+    for i, v in enumerate(values):
+        _check_positive(owner, f"{name}[{i}]", v)
+    return values
+
+
+def _six(value: float) -> tuple[float, ...]:
+    return (value,) * N_WHEELS
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Sprung body, six wheels and their suspensions (paper Table 1, errata 10–11).
+
+    Wheel order is :data:`WHEEL_NAMES`. The sprung mass is one rigid body whose centre of
+    gravity is the chassis centre of gravity (the paper's assumption); the inertias are the
+    totals of Table 1 (pitch 78,593 kg·m², roll 26,506 kg·m², errata 10).
+    """
+
+    chassis_mass_kg: float = 25_649.0
+    """m_a1: chassis part of the sprung mass [kg]."""
+    boom_mass_kg: float = 4_249.0
+    """m_a2: boom part of the sprung mass [kg]."""
+    unsprung_mass_kg: tuple[float, ...] = field(default=_six(650.0))
+    """m_wi: unsprung mass per wheel [kg]."""
+    suspension_stiffness_n_per_m: tuple[float, ...] = field(default=_six(130_000.0))
+    """k_si: suspension spring rate per wheel [N/m]."""
+    suspension_damping_ns_per_m: tuple[float, ...] = field(default=_six(38_500.0))
+    """c_si: suspension damping per wheel [N·s/m] (Table 1 prints N/m, errata 10)."""
+    tyre_stiffness_n_per_m: tuple[float, ...] = field(default=_six(1.9e6))
+    """k_ti: tyre radial stiffness per wheel [N/m]."""
+    pitch_inertia_kgm2: float = 78_593.0
+    """I_θ: pitch inertia of the sprung body about its CG [kg·m²] (Table 1, errata 10)."""
+    roll_inertia_kgm2: float = 26_506.0
+    """I_φ: roll inertia of the sprung body about its CG [kg·m²] (Table 1, errata 10)."""
+    track_m: float = 2.15
+    """l: wheel track, left to right wheel centre [m]."""
+    front_axle_m: float = 3.65
+    """a: front axle ahead of the chassis CG [m]."""
+    middle_axle_m: float = 1.05
+    """b: middle axle behind the chassis CG [m]."""
+    rear_axle_m: float = 2.70
+    """c: rear axle behind the chassis CG [m]."""
+    stroke_limit_m: float = 0.10
+    """Suspension travel to the bump/rebound stop either side of static equilibrium [m]. Not in
+    the paper; ±100 mm is typical of heavy-truck hydro-pneumatic struts (assumption)."""
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        for name in ("unsprung_mass_kg", "suspension_stiffness_n_per_m",
+                     "suspension_damping_ns_per_m", "tyre_stiffness_n_per_m"):
+            object.__setattr__(self, name, _per_wheel(owner, name, getattr(self, name)))
+        for name in ("chassis_mass_kg", "boom_mass_kg", "pitch_inertia_kgm2",
+                     "roll_inertia_kgm2", "track_m", "front_axle_m", "middle_axle_m",
+                     "rear_axle_m", "stroke_limit_m"):
+            _check_positive(owner, name, float(getattr(self, name)))
+        # Axle order front > middle > rear along x is what makes a, b, c meaningful.
+        _check_range(owner, "rear_axle_m", self.rear_axle_m, self.middle_axle_m, math.inf,
+                     lo_open=True, hi_open=True)
+
+    @property
+    def sprung_mass_kg(self) -> float:
+        """m_b = m_a1 + m_a2 [kg]."""
+        return self.chassis_mass_kg + self.boom_mass_kg
+
+    @property
+    def total_mass_kg(self) -> float:
+        """Sprung plus unsprung mass [kg]."""
+        return self.sprung_mass_kg + sum(self.unsprung_mass_kg)
+
+    @property
+    def wheel_x_m(self) -> tuple[float, ...]:
+        """Longitudinal position of each wheel relative to the CG, forward positive [m]."""
+        a, b, c = self.front_axle_m, self.middle_axle_m, self.rear_axle_m
+        return (a, a, -b, -b, -c, -c)
+
+    @property
+    def wheel_y_m(self) -> tuple[float, ...]:
+        """Lateral position of each wheel relative to the CG, left positive [m]."""
+        h = 0.5 * self.track_m
+        return (h, -h) * 3
+
+    @property
+    def wheelbase_12_m(self) -> float:
+        """Front-to-middle axle distance a + b [m] (Table 4: 4,700 mm)."""
+        return self.front_axle_m + self.middle_axle_m
+
+    @property
+    def wheelbase_23_m(self) -> float:
+        """Middle-to-rear axle distance c - b [m] (Table 4: 1,650 mm)."""
+        return self.rear_axle_m - self.middle_axle_m
+
+    @property
+    def wheel_hop_frequency_hz(self) -> float:
+        """Highest uncoupled wheel-hop frequency sqrt((k_s + k_t)/m_w)/(2π) [Hz]."""
+        return max(
+            math.sqrt((ks + kt) / mw) / (2.0 * math.pi)
+            for ks, kt, mw in zip(self.suspension_stiffness_n_per_m,
+                                  self.tyre_stiffness_n_per_m, self.unsprung_mass_kg)
+        )
+
+
+@dataclass(frozen=True)
+class BoomParams:
+    """Boom, fire monitor and outlet geometry at the operator's nominal pose (Table 1).
+
+    Body frame: x forward, y left, z up, origin at the chassis CG. The boom hinge (turntable)
+    sits a distance d behind the CG (the JP-series boom rests forward over the cab); at
+    rotation γ = 0 the boom points forward. The monitor's elevation α is measured from the
+    horizontal (water leaves upwards for α > 0); its azimuth β (errata 14) is measured in the
+    horizontal plane from the truck's left (+y) axis towards +x, added to γ.
+    """
+
+    hinge_distance_m: float = 3.12
+    """d: boom hinge behind the chassis CG [m]."""
+    hinge_height_m: float = 0.0
+    """Hinge height above the chassis CG [m]; the paper neglects it (0)."""
+    boom_length_m: float = 18.0
+    """B: hinge to monitor [m]."""
+    boom_cg_distance_m: float = 8.4
+    """B1: hinge to boom centre of mass [m]."""
+    luffing_deg: float = 85.0
+    """δ: nominal boom luffing angle above horizontal [deg], in [0, 90]."""
+    rotation_deg: float = 0.0
+    """γ: nominal boom slew angle from forward, towards the left [deg], in [-180, 180]."""
+    jet_elevation_deg: float = 20.0
+    """α: nominal jet angle above horizontal [deg], in [-90, 90]."""
+    jet_azimuth_deg: float = 45.0
+    """β: nominal jet azimuth [deg], in [-180, 180] (errata 14)."""
+    outlet_area_m2: float = 3.11e-3
+    """A_e: monitor outlet area [m²] (Table 1 calls it s, errata 10)."""
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        for name in ("hinge_distance_m", "boom_length_m", "boom_cg_distance_m",
+                     "outlet_area_m2"):
+            _check_positive(owner, name, float(getattr(self, name)))
+        _check_range(owner, "hinge_height_m", self.hinge_height_m, -5.0, 5.0)
+        _check_range(owner, "boom_cg_distance_m", self.boom_cg_distance_m, 0.0,
+                     self.boom_length_m, lo_open=True)
+        _check_range(owner, "luffing_deg", self.luffing_deg, 0.0, 90.0)
+        _check_range(owner, "rotation_deg", self.rotation_deg, -180.0, 180.0)
+        _check_range(owner, "jet_elevation_deg", self.jet_elevation_deg, -90.0, 90.0)
+        _check_range(owner, "jet_azimuth_deg", self.jet_azimuth_deg, -180.0, 180.0)
+
+    @property
+    def luffing_rad(self) -> float:
+        return math.radians(self.luffing_deg)
+
+    @property
+    def rotation_rad(self) -> float:
+        return math.radians(self.rotation_deg)
+
+    @property
+    def jet_elevation_rad(self) -> float:
+        return math.radians(self.jet_elevation_deg)
+
+    @property
+    def jet_azimuth_rad(self) -> float:
+        return math.radians(self.jet_azimuth_deg)
+
+
+@dataclass(frozen=True)
+class WaterParams:
+    """Extinguishing agent."""
+
+    density_kg_m3: float = 1000.0
+    """ρ: water density [kg/m³]."""
+
+    def __post_init__(self) -> None:
+        _check_range(type(self).__name__, "density_kg_m3", self.density_kg_m3, 500.0, 2000.0)
+
+
+@dataclass(frozen=True)
+class SimulationParams:
+    """Integration settings of the physics core."""
+
+    plant_dt_s: float = 1e-3
+    """Plant (physics) step [s]; the paper's ESO sampling step h is also 1 ms-class."""
+
+    def __post_init__(self) -> None:
+        _check_range(type(self).__name__, "plant_dt_s", self.plant_dt_s, 0.0, 0.01,
+                     lo_open=True)
+
+
+INERTIA_MODELS = ("table_total", "parallel_axis")
+
+
+@dataclass(frozen=True)
+class TruckParams:
+    """Everything the physics core needs.
+
+    ``inertia_model``:
+      * ``"table_total"`` (default, reproduces the paper): Table 1 inertias are the totals.
+      * ``"parallel_axis"``: Table 1 inertias are the chassis part I_θ1, I_φ1 and the boom is a
+        point mass m_a2 at its centre of mass, added by the parallel-axis theorem (eqs 6–7 done
+        right, errata 9). The CG of the sprung body stays at the chassis CG, as in the paper.
+    """
+
+    vehicle: VehicleParams = field(default_factory=VehicleParams)
+    boom: BoomParams = field(default_factory=BoomParams)
+    water: WaterParams = field(default_factory=WaterParams)
+    sim: SimulationParams = field(default_factory=SimulationParams)
+    inertia_model: str = "table_total"
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        for f, cls in (("vehicle", VehicleParams), ("boom", BoomParams), ("water", WaterParams),
+                       ("sim", SimulationParams)):
+            if not isinstance(getattr(self, f), cls):
+                raise TypeError(f"{owner}.{f} must be a {cls.__name__}, "
+                                f"got {type(getattr(self, f)).__name__}")
+        if self.inertia_model not in INERTIA_MODELS:
+            raise ValueError(f"{owner}.inertia_model = {self.inertia_model!r}; "
+                             f"allowed: {INERTIA_MODELS}")
+        max_dt = 1.0 / (MIN_SAMPLES_PER_HOP_PERIOD * self.vehicle.wheel_hop_frequency_hz)
+        _check_range("SimulationParams", "plant_dt_s", self.sim.plant_dt_s, 0.0, max_dt,
+                     lo_open=True)
+
+    def with_changes(self, **changes: Any) -> TruckParams:
+        """Return a copy with top-level fields replaced (validated again)."""
+        names = {f.name for f in fields(self)}
+        unknown = sorted(set(changes) - names)
+        if unknown:
+            raise TypeError(f"TruckParams has no field(s) {unknown}; fields: {sorted(names)}")
+        return replace(self, **changes)
+
+
+def table1_params() -> TruckParams:
+    """The paper's simulation vehicle (Table 1) with the errata applied."""
+    return TruckParams()
+
+
+def jp32g_test_vehicle() -> TruckParams:
+    """The JP32G of the obstacle test (Table 4).
+
+    Table 4 gives wheelbases (4,700 and 1,650 mm), track (2,150 mm) and weight (29,898 kg =
+    m_a1 + m_a2, errata 11). The axle distances are rebuilt from the wheelbases with the CG
+    position a of Table 1; the result agrees with Table 1, which a test checks.
+    """
+    base = VehicleParams()
+    wheelbase_12_m, wheelbase_23_m, track_m = 4.700, 1.650, 2.150
+    middle = wheelbase_12_m - base.front_axle_m
+    vehicle = replace(base, track_m=track_m, middle_axle_m=middle,
+                      rear_axle_m=middle + wheelbase_23_m)
+    return TruckParams(vehicle=vehicle)

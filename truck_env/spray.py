@@ -1,0 +1,122 @@
+"""Fire-monitor jet: reaction force, direction, lever arms and generalised forces (eqs 1–5, 30).
+
+Flow is carried in **litres per second** (``flow_lps``) everywhere. Section 4 of the paper
+says 0–120 L/min, which gives F ≈ 1.3 N at A_e = 3.11e-3 m² and cannot disturb a 30 t truck;
+the introduction's 30–120 L/s gives kilonewtons, which is what a fire monitor produces and
+what the fire service's nozzle-reaction rule predicts (errata 13; ``docs/model.md``).
+
+Geometry (body frame of :mod:`truck_env.plant`: x forward, y left, z up, origin chassis CG):
+nozzle ``r = (−d + B cosδ cosγ, B cosδ sinγ, h_hinge + B sinδ)``; water leaves along
+``u = (cosα sin(β+γ), cosα cos(β+γ), sinα)``; the reaction force on the truck is
+``f = −F_l u`` (it points against the water, eq 1). Its generalised force on the body is
+``w = [f_z, (r × f)_y, (r × f)_x]`` for (heave, pitch, roll), by virtual work with the plant's
+pitch-nose-down / roll-left-up convention. Eqs 3–5 and 30 are special cases (see tests).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .params import BoomParams, TruckParams
+
+LPS_PER_M3S = 1000.0
+"""Litres per second in one cubic metre per second."""
+
+
+def jet_reaction_force_n(flow_lps: np.ndarray | float, outlet_area_m2: float,
+                         density_kg_m3: float = 1000.0) -> np.ndarray | float:
+    """Steady free-jet reaction F_l = ρ u² A_e = ρ Q²/A_e [N] (eq 2 with p_e = p_a, errata 12).
+
+    ``flow_lps`` may be an array; negative flow is rejected.
+    """
+    q = np.asarray(flow_lps, dtype=float)
+    if np.any(~np.isfinite(q)) or np.any(q < 0.0):
+        raise ValueError(f"flow_lps must be finite and >= 0, got min {np.min(q)!r}")
+    q_m3s = q / LPS_PER_M3S
+    force = density_kg_m3 * q_m3s * q_m3s / outlet_area_m2
+    return float(force) if force.ndim == 0 else force
+
+
+@dataclass(frozen=True)
+class BoomPose:
+    """Instantaneous boom and monitor angles [rad] (the four prescribed DOFs, errata 17).
+
+    Fields may be floats or equal-shaped arrays (one pose per time sample or per truck).
+    """
+
+    luffing_rad: np.ndarray | float
+    rotation_rad: np.ndarray | float
+    jet_elevation_rad: np.ndarray | float
+    jet_azimuth_rad: np.ndarray | float
+
+    @classmethod
+    def nominal(cls, boom: BoomParams) -> BoomPose:
+        return cls(boom.luffing_rad, boom.rotation_rad, boom.jet_elevation_rad,
+                   boom.jet_azimuth_rad)
+
+
+def nozzle_position_m(boom: BoomParams, pose: BoomPose) -> np.ndarray:
+    """Nozzle position r (…, 3) in the body frame [m]."""
+    cd, sd = np.cos(pose.luffing_rad), np.sin(pose.luffing_rad)
+    cg, sg = np.cos(pose.rotation_rad), np.sin(pose.rotation_rad)
+    length = boom.boom_length_m
+    return np.stack(np.broadcast_arrays(-boom.hinge_distance_m + length * cd * cg,
+                                        length * cd * sg,
+                                        boom.hinge_height_m + length * sd), axis=-1)
+
+
+def reaction_direction(pose: BoomPose) -> np.ndarray:
+    """Unit vector (…, 3) of the reaction force on the truck (opposite to the water)."""
+    ca, sa = np.cos(pose.jet_elevation_rad), np.sin(pose.jet_elevation_rad)
+    psi = np.add(pose.jet_azimuth_rad, pose.rotation_rad)
+    return -np.stack(np.broadcast_arrays(ca * np.sin(psi), ca * np.cos(psi), sa), axis=-1)
+
+
+def jet_lever_arms(boom: BoomParams, pose: BoomPose) -> np.ndarray:
+    """Generalised jet force per newton of reaction, ``w / F_l`` (…, 3): [1, m, m].
+
+    Heave component f_z; pitch (r × f)_y = z f_x − x f_z; roll (r × f)_x = y f_z − z f_y.
+    """
+    r = nozzle_position_m(boom, pose)
+    f = reaction_direction(pose)
+    x, y, z = r[..., 0], r[..., 1], r[..., 2]
+    fx, fy, fz = f[..., 0], f[..., 1], f[..., 2]
+    return np.stack([fz, z * fx - x * fz, y * fz - z * fy], axis=-1)
+
+
+def jet_generalised_force(force_n: np.ndarray | float, boom: BoomParams,
+                          pose: BoomPose) -> np.ndarray:
+    """w = F_l · arms: [heave N, pitch N·m, roll N·m] (…, 3) (eqs 3–5 jet terms, corrected)."""
+    return np.asarray(force_n, dtype=float)[..., None] * jet_lever_arms(boom, pose)
+
+
+def jet_acceleration_gain(params: TruckParams, pose: BoomPose,
+                          inertias: tuple[float, float, float] | None = None) -> np.ndarray:
+    """H (…, 3): body acceleration per newton of jet force [m/s²/N, rad/s²/N] (eq 30 done right).
+
+    ``inertias`` = (m_b, I_θ, I_φ); default: :func:`truck_env.plant.body_inertias` at the
+    nominal pose.
+    """
+    if inertias is None:
+        from .plant import body_inertias  # local import: plant imports nothing from here
+
+        inertias = body_inertias(params)
+    return jet_lever_arms(params.boom, pose) / np.asarray(inertias)
+
+
+def nozzle_reaction_rule_lbf(nozzle_diameter_in: float, nozzle_pressure_psi: float) -> float:
+    """Fire-service smooth-bore rule NR = 1.57·d²·NP [lbf] (d in inches, NP in psi)."""
+    return 1.57 * nozzle_diameter_in**2 * nozzle_pressure_psi
+
+
+def outlet_diameter_m(outlet_area_m2: float) -> float:
+    """Diameter of a circular outlet of the given area [m]."""
+    return math.sqrt(4.0 * outlet_area_m2 / math.pi)
+
+
+def jet_velocity_m_s(flow_lps: float, outlet_area_m2: float) -> float:
+    """Exit velocity u_e = Q/A_e [m/s]."""
+    return flow_lps / LPS_PER_M3S / outlet_area_m2
