@@ -16,7 +16,9 @@ GRAVITY_M_S2 = 9.81
 """Standard gravity used for static loads [m/s^2]."""
 
 N_WHEELS = 6
-WHEEL_NAMES = ("front_left", "front_right", "middle_left", "middle_right", "rear_left", "rear_right")
+WHEEL_NAMES = (
+    "front_left", "front_right", "middle_left", "middle_right", "rear_left", "rear_right",
+)
 """Wheel order used everywhere: odd paper index (1, 3, 5) = left, even (2, 4, 6) = right."""
 
 MIN_SAMPLES_PER_HOP_PERIOD = 20
@@ -147,7 +149,8 @@ class VehicleParams:
         return max(
             math.sqrt((ks + kt) / mw) / (2.0 * math.pi)
             for ks, kt, mw in zip(self.suspension_stiffness_n_per_m,
-                                  self.tyre_stiffness_n_per_m, self.unsprung_mass_kg)
+                                  self.tyre_stiffness_n_per_m, self.unsprung_mass_kg,
+                                  strict=True)
         )
 
 

@@ -18,8 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .plant import N_BODY, N_DOF, N_STATE, StateSpace, stroke_map
 from .params import N_WHEELS, TruckParams
+from .plant import N_BODY, N_DOF, N_STATE, StateSpace, stroke_map
 from .spray import BoomPose
 
 MEASUREMENTS: tuple[tuple[str, str, float], ...] = (
