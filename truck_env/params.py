@@ -162,7 +162,8 @@ class BoomParams:
     sits a distance d behind the CG (the JP-series boom rests forward over the cab); at
     rotation γ = 0 the boom points forward. The monitor's elevation α is measured from the
     horizontal (water leaves upwards for α > 0); its azimuth β (errata 14) is measured in the
-    horizontal plane from the truck's left (+y) axis towards +x, added to γ.
+    horizontal plane from the truck's left (+y) axis towards +x, added to γ. Both γ and β turn
+    clockwise seen from above, so the monitor turns with the boom.
     """
 
     hinge_distance_m: float = 3.12
@@ -176,7 +177,8 @@ class BoomParams:
     luffing_deg: float = 85.0
     """δ: nominal boom luffing angle above horizontal [deg], in [0, 90]."""
     rotation_deg: float = 0.0
-    """γ: nominal boom slew angle from forward, towards the left [deg], in [-180, 180]."""
+    """γ: nominal boom slew angle from forward, towards the right (clockwise seen from above,
+    the sense of β) [deg], in [-180, 180]."""
     jet_elevation_deg: float = 20.0
     """α: nominal jet angle above horizontal [deg], in [-90, 90]."""
     jet_azimuth_deg: float = 45.0

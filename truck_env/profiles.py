@@ -123,11 +123,18 @@ FlowProfile = ConstantFlow | SinusoidalFlow | StepFlow | RandomFlow
 # ------------------------------------------------------------------------ boom angles [rad]
 
 
+def _check_finite(owner: str, name: str, value: float) -> None:
+    _check_range(owner, name, value, -math.inf, math.inf, lo_open=True, hi_open=True)
+
+
 @dataclass(frozen=True)
 class HoldAngle:
     """Angle held at ``value_rad``."""
 
     value_rad: float
+
+    def __post_init__(self) -> None:
+        _check_finite(type(self).__name__, "value_rad", self.value_rad)
 
     def __call__(self, t_s: np.ndarray) -> np.ndarray:
         return np.full(np.shape(t_s), float(self.value_rad))
@@ -143,7 +150,10 @@ class RampAngle:
     duration_s: float = 5.0
 
     def __post_init__(self) -> None:
-        _check_positive(type(self).__name__, "duration_s", self.duration_s)
+        owner = type(self).__name__
+        for name in ("start_rad", "end_rad", "t0_s"):
+            _check_finite(owner, name, getattr(self, name))
+        _check_positive(owner, "duration_s", self.duration_s)
 
     def __call__(self, t_s: np.ndarray) -> np.ndarray:
         frac = np.clip((np.asarray(t_s, dtype=float) - self.t0_s) / self.duration_s, 0.0, 1.0)
@@ -160,6 +170,7 @@ class SweepAngle:
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
+        _check_finite(owner, "centre_rad", self.centre_rad)
         _check_range(owner, "amplitude_rad", self.amplitude_rad, 0.0, math.pi)
         _check_positive(owner, "period_s", self.period_s)
 

@@ -6,11 +6,13 @@ the introduction's 30–120 L/s gives kilonewtons, which is what a fire monitor 
 what the fire service's nozzle-reaction rule predicts (errata 13; ``docs/model.md``).
 
 Geometry (body frame of :mod:`truck_env.plant`: x forward, y left, z up, origin chassis CG):
-nozzle ``r = (−d + B cosδ cosγ, B cosδ sinγ, h_hinge + B sinδ)``; water leaves along
-``u = (cosα sin(β+γ), cosα cos(β+γ), sinα)``; the reaction force on the truck is
-``f = −F_l u`` (it points against the water, eq 1). Its generalised force on the body is
-``w = [f_z, (r × f)_y, (r × f)_x]`` for (heave, pitch, roll), by virtual work with the plant's
-pitch-nose-down / roll-left-up convention. Eqs 3–5 and 30 are special cases (see tests).
+nozzle ``r = (−d + B cosδ cosγ, −B cosδ sinγ, h_hinge + B sinδ)``; water leaves along
+``u = (cosα sin(β+γ), cosα cos(β+γ), sinα)``. The slew γ and the azimuth β turn the same way
+(clockwise seen from above: β from +y towards +x, γ from +x towards −y), so the monitor turns
+with the boom and ``β + γ`` is the water's azimuth in the body frame. The reaction force on
+the truck is ``f = −F_l u`` (it points against the water, eq 1). Its generalised force on the
+body is ``w = [f_z, (r × f)_y, (r × f)_x]`` for (heave, pitch, roll), by virtual work with the
+plant's pitch-nose-down / roll-left-up convention. Eqs 3–5 and 30 are special cases (see tests).
 """
 
 from __future__ import annotations
@@ -64,7 +66,7 @@ def nozzle_position_m(boom: BoomParams, pose: BoomPose) -> np.ndarray:
     cg, sg = np.cos(pose.rotation_rad), np.sin(pose.rotation_rad)
     length = boom.boom_length_m
     return np.stack(np.broadcast_arrays(-boom.hinge_distance_m + length * cd * cg,
-                                        length * cd * sg,
+                                        -length * cd * sg,  # γ clockwise, like β
                                         boom.hinge_height_m + length * sd), axis=-1)
 
 
