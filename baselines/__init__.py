@@ -1,0 +1,35 @@
+"""Scripted baseline controllers: passive, (M)ADRC, conventional ADRC, LADRC, LQR.
+
+Each is a plant-rate :class:`Controller` (``make_controller``) and, wrapped in
+:class:`ControllerPolicy`, an SB3-style policy. See :mod:`baselines.registry` for the list.
+"""
+
+from .adrc import ADRCController, adrc_step, allocation_matrix, design_inertias, input_matrix
+from .base import Controller, PassiveController
+from .fal import fal, fal_float
+from .gains import LinearADRCGains, LQRGains, NonlinearADRCGains, PassiveGains
+from .lqr import LQRController
+from .policy import ControllerPolicy
+from .registry import CONTROLLERS, GAINS, default_gains, make_controller
+
+__all__ = [
+    "CONTROLLERS",
+    "GAINS",
+    "ADRCController",
+    "Controller",
+    "ControllerPolicy",
+    "LQRController",
+    "LQRGains",
+    "LinearADRCGains",
+    "NonlinearADRCGains",
+    "PassiveController",
+    "PassiveGains",
+    "adrc_step",
+    "allocation_matrix",
+    "default_gains",
+    "design_inertias",
+    "fal",
+    "fal_float",
+    "input_matrix",
+    "make_controller",
+]

@@ -1,0 +1,122 @@
+"""The plant-rate controller interface (architecture Contract 2) and the passive controller.
+
+A controller is batched over ``n_envs`` trucks: ``compute(meas)`` takes the measurement
+matrix (n_envs, N_MEAS) of :mod:`truck_env.sensors` (SI) and returns the desired actuator
+forces (n_envs, 6) [N]. It is called once every ``dt_s``. Internal states can be cleared per
+truck (``reset(mask)``) and read/written as one (n_envs, n_state) array (``get_state`` /
+``set_state``), which the linearisation in :mod:`baselines.closed_loop` and the tests use.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from truck_env.params import N_WHEELS, TruckParams
+from truck_env.sensors import N_MEAS
+
+
+def check_common(params: TruckParams, dt_s: float, n_envs: int) -> None:
+    """Validate the arguments every controller takes; raise naming the bad one."""
+    if not isinstance(params, TruckParams):
+        raise TypeError(f"params must be a TruckParams, got {type(params).__name__}")
+    if not (isinstance(dt_s, int | float | np.floating) and math.isfinite(dt_s)
+            and 0.0 < dt_s <= 0.1):
+        raise ValueError(f"dt_s = {dt_s!r} is outside the allowed range (0, 0.1] s")
+    if not isinstance(n_envs, int | np.integer) or isinstance(n_envs, bool) or n_envs < 1:
+        raise ValueError(f"n_envs = {n_envs!r} must be an integer >= 1")
+
+
+class Controller:
+    """Base class: holds the common arguments and checks the shapes of meas and mask."""
+
+    name: str = "controller"
+    n_state: int = 0
+    """Number of internal states per truck."""
+
+    def __init__(self, params: TruckParams, dt_s: float, n_envs: int = 1) -> None:
+        check_common(params, dt_s, n_envs)
+        self.params = params
+        self.dt_s = float(dt_s)
+        self.n_envs = int(n_envs)
+        self._meas_shape = (self.n_envs, N_MEAS)
+
+    def _check_meas(self, meas: np.ndarray) -> None:
+        if getattr(meas, "shape", None) != self._meas_shape:
+            raise ValueError(f"{self.name}: meas must have shape {self._meas_shape} "
+                             f"(n_envs, N_MEAS), got {getattr(meas, 'shape', type(meas))}")
+
+    def _check_mask(self, mask: np.ndarray | None) -> np.ndarray | None:
+        if mask is None:
+            return None
+        m = np.asarray(mask)
+        if m.dtype != bool or m.shape != (self.n_envs,):
+            raise ValueError(f"{self.name}: mask must be a bool array of shape "
+                             f"({self.n_envs},), got dtype {m.dtype} shape {m.shape}")
+        return m
+
+    def reset(self, mask: np.ndarray | None = None) -> None:
+        """Zero the internal states of all trucks, or of those where ``mask`` is True."""
+        self._check_mask(mask)
+
+    def compute(self, meas: np.ndarray) -> np.ndarray:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def get_state(self) -> np.ndarray:
+        """Internal states, a copy (n_envs, n_state)."""
+        return np.zeros((self.n_envs, 0))
+
+    def set_state(self, state: np.ndarray) -> None:
+        """Overwrite the internal states with ``state`` (n_envs, n_state)."""
+        self._check_state(state)
+
+    def _check_state(self, state: np.ndarray) -> np.ndarray:
+        s = np.asarray(state, dtype=float)
+        if s.shape != (self.n_envs, self.n_state):
+            raise ValueError(f"{self.name}: state must have shape ({self.n_envs}, "
+                             f"{self.n_state}), got {s.shape}")
+        return s
+
+
+class PassiveController(Controller):
+    """Passive hydro-pneumatic suspension: zero actuator force, no state."""
+
+    name = "passive"
+
+    def __init__(self, params: TruckParams, dt_s: float, n_envs: int = 1) -> None:
+        super().__init__(params, dt_s, n_envs)
+        self._zeros = np.zeros((self.n_envs, N_WHEELS))
+
+    def compute(self, meas: np.ndarray) -> np.ndarray:
+        self._check_meas(meas)
+        return self._zeros.copy()
+
+
+class PoseCache:
+    """Cache of a pose-dependent quantity ``fn(pose (…, 4)) -> array`` [rad in, any out].
+
+    Recomputed only when the measured boom/monitor angles change (they are held most of the
+    time), so the per-call cost is one comparison (of Python lists for a single truck, which
+    is ~10× cheaper than ``np.array_equal`` on 4 numbers).
+    """
+
+    _SMALL = 16
+
+    def __init__(self, fn: Callable[[np.ndarray], np.ndarray]) -> None:
+        self._fn = fn
+        self._key: Any = None
+        self._value: np.ndarray | None = None
+
+    def __call__(self, pose: np.ndarray) -> np.ndarray:
+        if pose.size <= self._SMALL:
+            key = pose.tolist()
+            if key != self._key:
+                self._key = key
+                self._value = self._fn(np.array(pose, dtype=float))
+        elif not (isinstance(self._key, np.ndarray) and np.array_equal(pose, self._key)):
+            self._key = np.array(pose, dtype=float)
+            self._value = self._fn(self._key)
+        return self._value  # type: ignore[return-value]

@@ -1,0 +1,239 @@
+"""Tuning of every baseline controller: one frozen, validated dataclass per controller family.
+
+Channels are always (heave, pitch, roll) with units (m, rad, rad). Per-channel fields accept a
+scalar (used for all three channels) or three numbers. The raw gains of the paper (β_1..β_3 of
+eq 33, β_1, β_2 of eq 35) are derived properties, so that the tuning is expressed in
+bandwidths, which is how the nominal values were chosen (``experiments/tune_baselines.py``).
+
+How the nominal values were chosen (``python -m experiments.tune_baselines``: sweep on the
+paper's random-road case, Table 1 truck, 1 ms control step):
+* ω_c = 10 rad/s, ω_o = 60 rad/s (all channels): the lowest mean RMS relative to passive
+  among the designs whose linearised closed loop has least damping ≥ 0.1, whose peak
+  desired force stays below the 25 kN actuator limit and with ω_o ≥ 3 ω_c (the usual LADRC
+  rule, Gao 2003). ω_c is ~2× the body modes (5–9 rad/s). The least-damped poles
+  (ζ ≈ 0.105 at 35 rad/s) are the wheel-hop modes: cancelling the suspension forces as a
+  body disturbance also removes the damper's action on the wheels, so a faster observer
+  isolates the body better and damps the wheels less.
+* fal exponents and zones (not swept): the ESO's δ = 0.2 mm / 0.2 mrad is ~10× the observer
+  error seen on the road cases (≈10–30 µm), so the ESO is linear in normal driving and the
+  fal's lower large-error gain acts on transients only (episode start at the static jet
+  offset, pump steps); the control law's position zones δ_1 = 5 mm (heave: the road's heave
+  errors reach ≈5 mm, a smaller zone costs 15 % heave RMS) and 1 mrad (pitch, roll) with
+  α_1 = 0.75 soften the levelling of a large offset (peak force 14 kN instead of 33 kN for
+  LADRC from the 3.7° static roll under the full jet); the rate term is linear (α_2 = 1).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+from typing import Any
+
+import numpy as np
+
+N_CHANNELS = 3
+CHANNEL_NAMES = ("heave", "pitch", "roll")
+CHANNEL_UNITS = ("m", "rad", "rad")
+
+
+def _three(owner: str, name: str, value: Any, lo: float = 0.0, lo_open: bool = True,
+           hi: float = math.inf) -> tuple[float, float, float]:
+    """Validate a scalar or 3-sequence in (lo, hi]; return a 3-tuple of floats."""
+    if np.ndim(value) == 0:
+        value = (value,) * N_CHANNELS
+    try:
+        vals = tuple(float(v) for v in value)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{owner}.{name} must be a number or {N_CHANNELS} numbers "
+                        f"(heave, pitch, roll), got {value!r}") from exc
+    if len(vals) != N_CHANNELS:
+        raise ValueError(f"{owner}.{name} has {len(vals)} entries; {N_CHANNELS} required "
+                         "(heave, pitch, roll)")
+    for ch, v in zip(CHANNEL_NAMES, vals, strict=True):
+        ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and v <= hi
+        if not ok:
+            left = "(" if lo_open else "["
+            raise ValueError(f"{owner}.{name}[{ch}] = {v!r} is outside the allowed range "
+                             f"{left}{lo}, {hi}]")
+    return vals  # type: ignore[return-value]
+
+
+def _scalar(owner: str, name: str, value: Any, lo: float, hi: float,
+            lo_open: bool = True) -> float:
+    v = float(value)
+    ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and v <= hi
+    if not ok:
+        left = "(" if lo_open else "["
+        raise ValueError(f"{owner}.{name} = {value!r} is outside the allowed range "
+                         f"{left}{lo}, {hi}]")
+    return v
+
+
+class _Gains:
+    """Common helpers: validated replacement from keyword overrides."""
+
+    @classmethod
+    def from_overrides(cls, **overrides: Any) -> Any:
+        names = [f.name for f in fields(cls)]  # type: ignore[arg-type]
+        unknown = sorted(set(overrides) - set(names))
+        if unknown:
+            raise TypeError(f"{cls.__name__} has no gain(s) {unknown}; allowed: {names}")
+        return cls(**overrides)
+
+
+@dataclass(frozen=True)
+class PassiveGains(_Gains):
+    """The passive suspension has nothing to tune (zero actuator force)."""
+
+
+@dataclass(frozen=True)
+class LinearADRCGains(_Gains):
+    """Linear ADRC by bandwidth parameterisation (Gao 2003), per channel.
+
+    ESO (eq 33 with fal linear): β_1 = 3ω_o, β_2 = 3ω_o², β_3 = ω_o³ (triple pole at −ω_o).
+    Control law (eq 35 with fal linear): k_p = ω_c², k_d = 2ζ_c ω_c.
+    """
+
+    observer_bandwidth_rad_s: tuple[float, ...] = (60.0, 60.0, 60.0)
+    """ω_o per channel [rad/s]."""
+    controller_bandwidth_rad_s: tuple[float, ...] = (10.0, 10.0, 10.0)
+    """ω_c per channel [rad/s]."""
+    controller_damping: tuple[float, ...] = (1.0, 1.0, 1.0)
+    """ζ_c per channel [-] (1 = critically damped closed loop of the ideal double integrator)."""
+
+    def __post_init__(self) -> None:
+        o = type(self).__name__
+        object.__setattr__(self, "observer_bandwidth_rad_s",
+                           _three(o, "observer_bandwidth_rad_s", self.observer_bandwidth_rad_s,
+                                  hi=1e4))
+        object.__setattr__(self, "controller_bandwidth_rad_s",
+                           _three(o, "controller_bandwidth_rad_s",
+                                  self.controller_bandwidth_rad_s, hi=1e4))
+        object.__setattr__(self, "controller_damping",
+                           _three(o, "controller_damping", self.controller_damping, hi=10.0))
+
+    # Paper-form gains (the ones eqs 33, 35 print), derived in the fal linear zone.
+    @property
+    def beta1(self) -> np.ndarray:
+        """β_i1 of eq 33 [1/s]."""
+        return 3.0 * np.asarray(self.observer_bandwidth_rad_s)
+
+    @property
+    def beta2(self) -> np.ndarray:
+        """β_i2 of eq 33 [1/s²] (linear fal)."""
+        return 3.0 * np.asarray(self.observer_bandwidth_rad_s) ** 2
+
+    @property
+    def beta3(self) -> np.ndarray:
+        """β_i3 of eq 33 [1/s³] (linear fal)."""
+        return np.asarray(self.observer_bandwidth_rad_s) ** 3
+
+    @property
+    def kp(self) -> np.ndarray:
+        """Position gain of eq 35 [1/s²]."""
+        return np.asarray(self.controller_bandwidth_rad_s) ** 2
+
+    @property
+    def kd(self) -> np.ndarray:
+        """Rate gain of eq 35 [1/s]."""
+        return 2.0 * np.asarray(self.controller_damping) * np.asarray(
+            self.controller_bandwidth_rad_s)
+
+
+@dataclass(frozen=True)
+class NonlinearADRCGains(LinearADRCGains):
+    """Nonlinear ADRC (Han's ESO and NLSEF with fal, eqs 33–35, errata 18–19), per channel.
+
+    The fal gains are matched to the linear design inside each fal's linear zone: a fal of
+    exponent τ and half-width δ has slope δ^(τ−1) there, so the paper's gain is the linear gain
+    times δ^(1−τ). Inside the zone the controller *is* the LADRC of the same bandwidths;
+    outside, the fal's sub-linear growth lowers the gain on large errors (less peaking).
+    """
+
+    eso_fal_exponent: float = 0.5
+    """τ of the ESO's fal (eq 33) [-], in (0, 1]."""
+    eso_fal_delta: tuple[float, ...] = (2e-4, 2e-4, 2e-4)
+    """δ of the ESO's fal: linear-zone half-width of the output error [m, rad, rad]."""
+    position_fal_exponent: float = 0.75
+    """α_1 of the control law's position fal (eq 35) [-], in (0, 1]."""
+    position_fal_delta: tuple[float, ...] = (5e-3, 1e-3, 1e-3)
+    """δ_1 of the position fal [m, rad, rad] (errata 19: its own threshold)."""
+    rate_fal_exponent: float = 1.0
+    """α_2 of the control law's rate fal (eq 35) [-], in (0, 2]."""
+    rate_fal_delta: tuple[float, ...] = (1e-2, 1e-2, 1e-2)
+    """δ_2 of the rate fal [m/s, rad/s, rad/s]."""
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        o = type(self).__name__
+        object.__setattr__(self, "eso_fal_exponent",
+                           _scalar(o, "eso_fal_exponent", self.eso_fal_exponent, 0.0, 1.0))
+        object.__setattr__(self, "position_fal_exponent",
+                           _scalar(o, "position_fal_exponent", self.position_fal_exponent,
+                                   0.0, 1.0))
+        object.__setattr__(self, "rate_fal_exponent",
+                           _scalar(o, "rate_fal_exponent", self.rate_fal_exponent, 0.0, 2.0))
+        for name in ("eso_fal_delta", "position_fal_delta", "rate_fal_delta"):
+            object.__setattr__(self, name, _three(o, name, getattr(self, name), hi=10.0))
+
+    @staticmethod
+    def _zone_scale(exponent: float, delta: tuple[float, ...]) -> np.ndarray:
+        """δ^(1−τ): turns a linear gain into the fal gain with the same slope in the zone."""
+        return np.asarray(delta) ** (1.0 - exponent)
+
+    @property
+    def beta2(self) -> np.ndarray:
+        """β_i2 of eq 33 [1/s² · (unit)^(1−τ)]."""
+        return super().beta2 * self._zone_scale(self.eso_fal_exponent, self.eso_fal_delta)
+
+    @property
+    def beta3(self) -> np.ndarray:
+        """β_i3 of eq 33 [1/s³ · (unit)^(1−τ)]."""
+        return super().beta3 * self._zone_scale(self.eso_fal_exponent, self.eso_fal_delta)
+
+    @property
+    def kp(self) -> np.ndarray:
+        """β_1 of eq 35 [1/s² · (unit)^(1−α_1)]."""
+        return super().kp * self._zone_scale(self.position_fal_exponent,
+                                             self.position_fal_delta)
+
+    @property
+    def kd(self) -> np.ndarray:
+        """β_2 of eq 35 [1/s · (unit/s)^(1−α_2)]."""
+        return super().kd * self._zone_scale(self.rate_fal_exponent, self.rate_fal_delta)
+
+
+@dataclass(frozen=True)
+class LQRGains(_Gains):
+    """LQR with integral action on heave/pitch/roll; weights by Bryson's rule.
+
+    Q = diag(1/scale²) on [body attitude, wheel displacements, body rates, wheel rates,
+    attitude integrals], R = I/force_scale². A scale is the largest acceptable excursion.
+    Nominal values: the sweep of the tune script (same rule as the ADRC: lowest mean RMS
+    relative to passive with least damping ≥ 0.1 and peak force < 25 kN on the random-road
+    case; ≈17 kN, ζ_min ≈ 0.37); tighter scales lower the RMS further but saturate.
+    """
+
+    attitude_scale: tuple[float, ...] = (2e-3, 2e-3, 2e-3)
+    """Acceptable heave [m], pitch [rad], roll [rad]."""
+    rate_scale: tuple[float, ...] = (2e-2, 2e-2, 2e-2)
+    """Acceptable heave rate [m/s], pitch and roll rate [rad/s]."""
+    integral_scale: tuple[float, ...] = (2e-4, 2e-4, 2e-4)
+    """Acceptable integrated attitude error [m·s, rad·s, rad·s] (sets the integral action)."""
+    wheel_scale_m: float = 0.05
+    """Acceptable wheel displacement [m]."""
+    wheel_rate_scale_m_s: float = 1.0
+    """Acceptable wheel speed [m/s]."""
+    force_scale_n: float = 10_000.0
+    """Acceptable actuator force [N] (the env's limit is 25 kN)."""
+    anti_windup_limit_n: float = 25_000.0
+    """Integration holds while any desired force exceeds this [N] (the env's actuator limit;
+    a very large value disables the anti-windup)."""
+
+    def __post_init__(self) -> None:
+        o = type(self).__name__
+        for name in ("attitude_scale", "rate_scale", "integral_scale"):
+            object.__setattr__(self, name, _three(o, name, getattr(self, name), hi=1e3))
+        for name in ("wheel_scale_m", "wheel_rate_scale_m_s", "force_scale_n",
+                     "anti_windup_limit_n"):
+            object.__setattr__(self, name, _scalar(o, name, getattr(self, name), 0.0, 1e12))

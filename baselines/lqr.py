@@ -1,0 +1,155 @@
+"""LQR with integral action on heave/pitch/roll, optionally with static jet feedforward.
+
+Designed on the physics core's linear model (:func:`truck_env.plant.state_space` at the
+nominal pose), discretised exactly at the controller's step ``dt_s``, augmented with the
+integrals of heave, pitch and roll (a constant jet moment would otherwise leave a steady
+attitude error), and solved as a discrete LQR (Bryson weights, :class:`LQRGains`).
+
+State estimate (no hidden simulator state is read): the wheels are not measured directly,
+but the stroke sensors measure ``s = G·[Z, θ, φ] − z_w`` (plant ``stroke_map``), so with the
+IMU's attitude and rates the full state follows algebraically::
+
+    z_w = G·[Z, θ, φ] − s,        ż_w = G·[Ż, θ̇, φ̇] − ṡ
+
+This reconstruction is exact for the sensors of :mod:`truck_env.sensors` (noise-free); with
+noisy sensors it is the static part of an observer and a Kalman filter would replace it.
+
+Anti-windup: conditional integration, the integrators hold while a desired force exceeds the
+actuator limit (otherwise, levelling the static jet offset at the start of an episode winds
+them up and the roll overshoots by ~45 %).
+
+Jet feedforward (``lqr_ff``): the actuator forces that hold the body at zero attitude in the
+static solution under the measured generalised jet force w = F_l·arms(pose), i.e. the
+minimum-norm U with ``−(Gᵀ + K_bw K_ww⁻¹) U = w`` (wheel rows of K q = EᵀU + P w solved for
+z_w with q_body = 0). Integral action then only removes what the feedforward misses.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import solve_discrete_are
+
+from truck_env.params import N_WHEELS, TruckParams
+from truck_env.plant import (
+    N_BODY,
+    N_DOF,
+    N_STATE,
+    discretise,
+    hinge_kinematics,
+    stiffness_matrix,
+)
+from truck_env.sensors import (
+    I_ATTITUDE,
+    I_JET_FORCE,
+    I_POSE,
+    I_RATES,
+    I_STROKE,
+    I_STROKE_RATE,
+    N_MEAS,
+)
+from truck_env.spray import BoomPose, jet_lever_arms
+
+from .base import Controller, PoseCache
+from .gains import LQRGains
+
+
+def state_reconstruction(params: TruckParams) -> np.ndarray:
+    """R (N_MEAS × 18): plant state x = meas @ R from attitude, rates, strokes, stroke rates."""
+    g = hinge_kinematics(params)
+    r = np.zeros((N_MEAS, N_STATE))
+    att = np.arange(N_MEAS)[I_ATTITUDE]
+    rates = np.arange(N_MEAS)[I_RATES]
+    r[att, np.arange(N_BODY)] = 1.0
+    r[rates, N_DOF + np.arange(N_BODY)] = 1.0
+    # z_w = G q_b − stroke (and the same for rates)
+    r[att, N_BODY:N_DOF] = g.T
+    r[I_STROKE, N_BODY:N_DOF] = -np.eye(N_WHEELS)
+    r[rates, N_DOF + N_BODY:] = g.T
+    r[I_STROKE_RATE, N_DOF + N_BODY:] = -np.eye(N_WHEELS)
+    return r
+
+
+def lqr_gain(params: TruckParams, dt_s: float, gains: LQRGains) -> np.ndarray:
+    """K (6 × 21) of the discrete LQR on [x (18), ∫[Z, θ, φ] dt (3)]: U = −K [x; ξ]."""
+    plant = discretise(params, dt_s)
+    n = N_STATE + N_BODY
+    a = np.zeros((n, n))
+    a[:N_STATE, :N_STATE] = plant.Ad
+    a[N_STATE:, :N_BODY] = dt_s * np.eye(N_BODY)  # ξ⁺ = ξ + dt·y (forward Euler)
+    a[N_STATE:, N_STATE:] = np.eye(N_BODY)
+    b = np.zeros((n, N_WHEELS))
+    b[:N_STATE] = plant.Bd[:, :N_WHEELS]
+    scales = np.concatenate([gains.attitude_scale, [gains.wheel_scale_m] * N_WHEELS,
+                             gains.rate_scale, [gains.wheel_rate_scale_m_s] * N_WHEELS,
+                             gains.integral_scale])
+    q = np.diag(1.0 / scales**2)
+    r = np.eye(N_WHEELS) / gains.force_scale_n**2
+    p = solve_discrete_are(a, b, q, r)
+    return np.linalg.solve(r + b.T @ p @ b, b.T @ p @ a)
+
+
+def jet_feedforward_map(params: TruckParams) -> np.ndarray:
+    """N⁺ (6×3): actuator forces per unit generalised jet force that keep q_body = 0 statically."""
+    k = stiffness_matrix(params)
+    g = hinge_kinematics(params)
+    k_bw, k_ww = k[:N_BODY, N_BODY:], k[N_BODY:, N_BODY:]
+    n = -(g.T + k_bw @ np.linalg.inv(k_ww))
+    return np.linalg.pinv(n)
+
+
+class LQRController(Controller):
+    """Discrete LQR with integral action, state from the sensors; optional jet feedforward."""
+
+    n_state = N_BODY  # the three attitude integrals
+
+    def __init__(self, params: TruckParams, dt_s: float, n_envs: int = 1, *,
+                 gains: LQRGains, feedforward: bool = False, name: str = "lqr") -> None:
+        super().__init__(params, dt_s, n_envs)
+        if not isinstance(gains, LQRGains):
+            raise TypeError(f"gains must be LQRGains, got {type(gains).__name__}")
+        self.name = name
+        self.gains = gains
+        self.feedforward = bool(feedforward)
+        self.K = lqr_gain(params, self.dt_s, gains)
+        self._kx_meas = -(state_reconstruction(params) @ self.K[:, :N_STATE].T)  # 31 × 6
+        self._kxi = -self.K[:, N_STATE:].T.copy()  # 3 × 6
+        ff = jet_feedforward_map(params)
+        boom = params.boom
+        self._ff = PoseCache(lambda pose: jet_lever_arms(boom, BoomPose(*pose.T)) @ ff.T)
+        self.reset()
+
+    def reset(self, mask: np.ndarray | None = None) -> None:
+        m = self._check_mask(mask)
+        if m is None:
+            self._xi = np.zeros((self.n_envs, N_BODY))
+        else:
+            self._xi[m] = 0.0
+
+    def get_state(self) -> np.ndarray:
+        return self._xi.copy()
+
+    def set_state(self, state: np.ndarray) -> None:
+        self._xi = self._check_state(state).copy()
+
+    def compute(self, meas: np.ndarray) -> np.ndarray:
+        """Desired forces (n_envs, 6) [N]: U = −K [x̂; ξ] (+ U_ff), then ξ ← ξ + dt·y.
+
+        Conditional integration (anti-windup): a truck's integrators hold while any of its
+        desired forces exceeds ``gains.anti_windup_limit_n`` (the actuator limit).
+        """
+        self._check_meas(meas)
+        u = meas @ self._kx_meas + self._xi @ self._kxi
+        if self.feedforward:
+            u += meas[:, I_JET_FORCE, None] * self._ff(meas[:, I_POSE])
+        lim = self.gains.anti_windup_limit_n
+        if self.n_envs == 1:  # same test on floats: numpy reductions cost µs on 6 numbers
+            ul = u[0].tolist()
+            if max(ul) <= lim and min(ul) >= -lim:
+                self._xi += self.dt_s * meas[:, I_ATTITUDE]
+            return u
+        step = self.dt_s * meas[:, I_ATTITUDE]
+        saturated = np.abs(u).max(axis=1) > lim
+        if saturated.any():
+            step[saturated] = 0.0
+        self._xi += step
+        return u
