@@ -1,0 +1,387 @@
+"""Reproduce the paper's Tables 2, 3 and 5 and Figures 4–9, 13–14; compare every controller.
+
+``python -m experiments.reproduce_paper [--quick] [--out DIR] [--seeds N] [--jobs J]``
+(console script ``firetruck-reproduce``) writes into DIR (default ``results/``):
+
+* ``<table>.md`` and ``<table>.csv`` for every table, ``README_tables.md`` (README-ready),
+* ``results.json``: every number with its unit, per seed, the paper's values, the scenario
+  parameters the env used where the paper is silent, the agent's env kwargs, timings,
+* ``fig*.png``: road profiles, spray flow, heave/pitch/roll of every controller per case,
+  and the sensitivity plot,
+
+and prints each table with the paper's values beside ours. ``--quick`` runs fewer seeds and
+sweep points (same physics, same episode length), so its numbers equal the full run's on the
+seeds they share.
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing
+import os
+import sys
+import time
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor, wait
+from dataclasses import asdict, dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from . import figures, paper_values, report, tables
+from .batch import Slot
+from .cases import (
+    AGENT_KEY,
+    CASES,
+    ENV_ID,
+    EVAL_ENV_KWARGS,
+    BatchResult,
+    agent_status,
+    available_controllers,
+    collect,
+    run_slots,
+)
+from .metrics import METRICS
+from .sweeps import Sweep, default_sweeps
+
+CALL_COST: dict[str, float] = {"passive": 0.05, "lqr": 0.35, "lqr_ff": 0.35}
+"""Relative cost of a controller block's plant-rate ``compute`` calls over an episode (ADRC
+family = 1, about 1.4 s for 10 s of 1 ms steps; LQR ≈ 50 µs a call against ≈ 140 µs), used
+only to balance the worker processes."""
+PROGRESS_POLL_S = 0.25
+"""How often the main process drains the workers' progress reports [s]."""
+TRUCK_COST = 0.015
+"""Relative cost of one more truck in a vector env (≈ 20 ms per 10 s episode on this
+machine, against ≈ 1.4 s for an ADRC block), for the same balancing."""
+
+
+@dataclass(frozen=True)
+class HarnessConfig:
+    """What one reproduction run does."""
+
+    seeds: tuple[int, ...] = tuple(range(8))
+    """Road seeds of the random-road case (Table 2); the first also drives the other cases."""
+    sensitivity_seeds: tuple[int, ...] = tuple(range(4))
+    quick: bool = False
+    jobs: int = 2
+    figures: bool = True
+    include_agent: bool = True
+    controllers: tuple[str, ...] | None = None
+    """Baselines to run (default: all that ``baselines`` provides)."""
+    agent_path: str | None = None
+    """A saved agent (stem or file) for the agent row; None: the shipped one if present."""
+    env_id: str = ENV_ID
+
+    def __post_init__(self) -> None:
+        if not self.seeds:
+            raise ValueError("HarnessConfig.seeds must not be empty")
+        if not self.sensitivity_seeds:
+            raise ValueError("HarnessConfig.sensitivity_seeds must not be empty")
+        if self.jobs < 1:
+            raise ValueError(f"HarnessConfig.jobs = {self.jobs!r} must be >= 1")
+        needed = {"passive", "adrc", "madrc", "conventional"}
+        if self.controllers is not None and not needed <= set(self.controllers):
+            raise ValueError(f"HarnessConfig.controllers = {self.controllers!r} must include "
+                             f"{sorted(needed)} (the paper's tables need them)")
+
+
+def quick_config(**changes: Any) -> HarnessConfig:
+    """The ``--quick`` configuration: 2 road seeds, 1 sensitivity seed, 2 points per sweep."""
+    base = {"seeds": (0, 1), "sensitivity_seeds": (0,), "quick": True}
+    return HarnessConfig(**{**base, **changes})
+
+
+def build_slots(cfg: HarnessConfig, controllers: Sequence[str],
+                sweeps: Sequence[Sweep]) -> list[Slot]:
+    """One truck per (case, controller, seed) of the main tables and per sensitivity point."""
+    slots: list[Slot] = []
+    for case in CASES.values():
+        seeds = cfg.seeds if case.random_road else cfg.seeds[:1]
+        slots += [Slot((tables.MAIN, case.key, c, ""), s, case.scenario,
+                       keep=cfg.figures and s == seeds[0])
+                  for c in controllers for s in seeds]
+    for sw in sweeps:
+        for var in sw.variants:
+            for c in ("passive", "adrc", "madrc"):
+                kw = dict(var.env_kwargs_for(c))
+                slots += [Slot((tables.SENS, "paper_random", c, var.name), s, "paper_random",
+                               tuple(sorted(kw.get("scenario_kwargs", {}).items())),
+                               tuple(sorted(kw.get("controller_kwargs", {}).items())))
+                          for s in cfg.sensitivity_seeds]
+    return slots
+
+
+def partition(slots: Sequence[Slot], jobs: int) -> list[list[Slot]]:
+    """Split the baseline slots into ``jobs`` batches of about equal cost, keeping every
+    controller block whole (a block's cost is one call per plant step, whatever its size)."""
+    blocks: dict[tuple[str, Any], list[Slot]] = {}
+    for s in slots:
+        blocks.setdefault(s.controller_group, []).append(s)
+    def cost(group: tuple[str, Any], members: list[Slot]) -> float:
+        return CALL_COST.get(group[0], 1.0) + TRUCK_COST * len(members)
+
+    loads = [0.0] * jobs
+    out: list[list[Slot]] = [[] for _ in range(jobs)]
+    # Longest processing time first: each block to the currently lightest batch.
+    for group, members in sorted(blocks.items(), key=lambda kv: -cost(*kv)):
+        j = loads.index(min(loads))
+        out[j] += members
+        loads[j] += cost(group, members)
+    return [b for b in out if b]
+
+
+def run_batches(batches: Sequence[list[Slot]], env_id: str, jobs: int,
+                progress: bool = True, agent_path: str | None = None) -> list[BatchResult]:
+    """Run each batch (one vector env each) in ``jobs`` worker processes, with a progress bar
+    in trucks (fed by the workers every few control steps).
+
+    Workers are *spawned*, not forked: a fork after torch (the agent) has started its thread
+    pool deadlocks the child's torch calls (seen here)."""
+    from tqdm import tqdm
+
+    total = sum(len(b) for b in batches)
+    out: list[BatchResult] = []
+    with tqdm(total=total, desc="episodes", unit="ep", disable=not progress, file=sys.stderr,
+              bar_format="{l_bar}{bar}| {n:.0f}/{total} [{elapsed}<{remaining}]") as bar:
+        if jobs == 1 or len(batches) == 1:
+            for b in batches:
+                out.append(run_slots(b, env_id, progress=bar.update, agent_path=agent_path))
+        else:
+            ctx = multiprocessing.get_context("spawn")
+            with ctx.Manager() as manager, \
+                    ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+                queue = manager.Queue()
+                pending = {pool.submit(run_slots, b, env_id, None, queue, agent_path)
+                           for b in batches}
+                while pending:
+                    done, pending = wait(pending, timeout=PROGRESS_POLL_S)
+                    while not queue.empty():
+                        bar.update(queue.get())
+                    out += [f.result() for f in done]
+                while not queue.empty():
+                    bar.update(queue.get())
+    return out
+
+
+def compute(cfg: HarnessConfig, progress: bool = True) -> tuple[tables.Results, list[Sweep],
+                                                                dict[str, Any]]:
+    """Run everything; return the results, the sweeps used and facts about the run."""
+    controllers = list(cfg.controllers or available_controllers())
+    agent_note, agent_env_kwargs = "agent row not requested (--no-agent)", None
+    sweeps = default_sweeps(cfg.quick)
+    batches = partition(build_slots(cfg, controllers, sweeps), cfg.jobs)
+    if cfg.include_agent:
+        agent, agent_note = agent_status(cfg.agent_path)
+        if agent is not None:
+            agent_env_kwargs = dict(agent.env_kwargs)
+            batches.append([Slot((tables.MAIN, s.key[1], AGENT_KEY, ""), s.seed, s.scenario,
+                                 keep=s.keep) for s in build_slots(cfg, ["passive"], [])])
+            controllers.append(AGENT_KEY)
+    t0 = time.perf_counter()
+    done = run_batches(batches, cfg.env_id, cfg.jobs, progress, cfg.agent_path)
+    by_key = collect(done)
+    scen: dict[str, Any] = {}
+    for b in done:
+        for case, desc in b.scenarios.items():
+            scen.setdefault(case, desc)
+    facts = {"wall_time_s": time.perf_counter() - t0, "n_batches": len(batches),
+             "n_trucks": sum(len(b) for b in batches),
+             "batch_times_s": [b.elapsed_s for b in done],
+             "batch_cpu_s": [b.cpu_s for b in done], "batch_sizes": [len(b.slots) for b in done],
+             "agent": agent_note,
+             "agent_env_kwargs": agent_env_kwargs, "jobs": cfg.jobs,
+             "scenario_parameters": {c: scen[c] for c in CASES if c in scen}}
+    return (tables.Results(by_key, tuple(controllers), cfg.seeds, agent_note), sweeps, facts)
+
+
+def stroke_limit_m(facts: dict[str, Any]) -> float:
+    """The bump-stop travel the env used [m] (the same for every case)."""
+    limits = {d["stroke_limit_m"] for d in facts["scenario_parameters"].values()}
+    if len(limits) != 1:
+        raise ValueError(f"cases ran with different stroke limits {sorted(limits)}")
+    return float(limits.pop())
+
+
+def spraying_at_start(facts: dict[str, Any]) -> tuple[str, ...]:
+    """Notes for cases whose spray is on at t = 0 with no start-up left out: their active
+    trucks start in the passive equilibrium under the jet, and the levelling is measured."""
+    return tuple(f"{case} sprays {d['flow_at_start_lps']:g} L/s from t = 0: the active "
+                 "controllers' levelling from the passive jet equilibrium is in its metrics."
+                 for case, d in facts["scenario_parameters"].items()
+                 if d["flow_at_start_lps"] > 0.0 and CASES[case].settle_s == 0.0)
+
+
+def make_tables(res: tables.Results, sweeps: Sequence[Sweep],
+                facts: dict[str, Any]) -> list[report.Table]:
+    limit = stroke_limit_m(facts)
+    t5 = tables.table5(res)
+    t5 = replace(t5, notes=(*t5.notes, *spraying_at_start(facts)))
+    return [tables.table2(res, limit), tables.table2_text(res), tables.table3(res),
+            t5, tables.all_controllers(res, limit),
+            tables.sensitivity(res, [(s.key, s.label, [(v.name, v.x) for v in s.variants])
+                                     for s in sweeps])]
+
+
+def _flat(d: dict[str, Any], prefix: str = "") -> list[str]:
+    out: list[str] = []
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out += _flat(v, f"{prefix}{k}.")
+        else:
+            out.append(f"{prefix}{k} = {v}")
+    return out
+
+
+def parameters_markdown(params: dict[str, Any], heading: str = "####") -> str:
+    """The scenario parameters as a Markdown list (one line per case)."""
+    lines = [f"{heading} Values the paper leaves open (as the env's scenarios define them)", ""]
+    for case, desc in params.items():
+        lines.append(f"- **{case}**: " + "; ".join(_flat(desc)))
+    return "\n".join(lines) + "\n"
+
+
+def make_figures(res: tables.Results, sweeps: Sequence[Sweep], out: Path) -> list[Path]:
+    """Figures 4–9 and 13–14 analogues (first seed of each case) and the sensitivity plot."""
+    def trajs(case: str) -> dict[str, Any]:
+        return {tables.label(c): res.by_key[(tables.MAIN, case, c, "")].trajectory
+                for c in res.controllers
+                if res.by_key[(tables.MAIN, case, c, "")].trajectory is not None}
+
+    paths: list[Path] = []
+    rnd, sine = trajs("paper_random"), trajs("paper_sine")
+    seed = res.seeds[0]
+    paths.append(figures.plot_road(rnd["Passive"], out / "fig04_random_road.png",
+                                   f"random road, seed {seed}"))
+    paths.append(figures.plot_flow(rnd["Passive"], out / "fig05a_spray_flow.png"))
+    for q, name in (("heave", "fig05b"), ("pitch", "fig06a"), ("roll", "fig06b")):
+        paths.append(figures.plot_quantity(rnd, q, out / f"{name}_random_{q}.png",
+                                           f"{q}, random road 10 km/h + spray (seed {seed})"))
+    paths.append(figures.plot_road(sine["Passive"], out / "fig07_sine_road.png",
+                                   "sinusoidal road"))
+    for q, name in (("heave", "fig08a"), ("pitch", "fig08b"), ("roll", "fig09")):
+        paths.append(figures.plot_quantity(sine, q, out / f"{name}_sine_{q}.png",
+                                           f"{q}, sinusoidal road"))
+    for case, fig in (("bump_one_side", "fig13"), ("bump_two_sides", "fig14")):
+        tr = trajs(case)
+        for q, sub in (("pitch", "a"), ("roll", "b")):
+            paths.append(figures.plot_quantity(
+                tr, q, out / f"{fig}{sub}_{case}_{q}.png",
+                f"{q}, triangular obstacle {case.split('_', 1)[1].replace('_', ' ')}",
+                exclude_before_s=CASES[case].settle_s))
+    series = {}
+    case = "paper_random"
+    for sw in sweeps:
+        xs = [v.x for v in sw.variants]
+        ys = {q: [100.0 * (res.mean(case, "adrc", f"{q}_rms", tables.SENS, v.name)
+                           - res.mean(case, "madrc", f"{q}_rms", tables.SENS, v.name))
+                  / res.mean(case, "adrc", f"{q}_rms", tables.SENS, v.name)
+                  for v in sw.variants] for q in tables.QUANTITIES}
+        series[sw.label] = (xs, ys)
+    paths.append(figures.plot_sensitivity(series, out / "sensitivity.png",
+                                          frozenset(s.label for s in sweeps if s.log_x)))
+    return paths
+
+
+def controller_gains(controllers: Sequence[str]) -> dict[str, Any]:
+    """The nominal gains of every baseline run (fields of its gains dataclass, with units)."""
+    import baselines
+
+    return {c: asdict(baselines.default_gains(c)) for c in controllers if c != AGENT_KEY}
+
+
+def results_json(res: tables.Results, tabs: Sequence[report.Table], cfg: HarnessConfig,
+                 facts: dict[str, Any], sweeps: Sequence[Sweep]) -> dict[str, Any]:
+    runs = [{"group": g, "case": c, "controller": k, "variant": v,
+             "seeds": list(r.seeds), "terminated": list(r.terminated),
+             "termination_reasons": list(r.reasons), "per_seed": list(r.summaries)}
+            for (g, c, k, v), r in res.by_key.items()]
+    return {
+        "config": asdict(cfg), "run": facts,
+        "metric_units_si": {m.key: m.si_unit for m in METRICS},
+        "table_units": "as in each column name (mm, deg, kN, kW, %)",
+        "scenario_parameters": facts["scenario_parameters"],
+        "controller_gains": controller_gains(res.controllers),
+        "eval_env_kwargs": EVAL_ENV_KWARGS,
+        "sweeps": [{"key": s.key, "label": s.label, "note": s.note,
+                    "variants": [{"name": v.name, "x": v.x,
+                                  "scenario_kwargs": dict(v.scenario_kwargs),
+                                  "controller_kwargs": dict(v.controller_kwargs)}
+                                 for v in s.variants]}
+                   for s in sweeps],
+        "tables": {t.key: {"title": t.title, "rows": report.table_as_records(t),
+                           "notes": list(t.notes)} for t in tabs},
+        "paper_values": [asdict(p) for p in paper_values.all_values()],
+        "runs": runs,
+    }
+
+
+def reproduce(cfg: HarnessConfig, out: Path, progress: bool = True,
+              echo: bool = True) -> dict[str, Any]:
+    """Run, write every file into ``out``, print the tables; return the JSON document."""
+    res, sweeps, facts = compute(cfg, progress)
+    tabs = make_tables(res, sweeps, facts)
+    out.mkdir(parents=True, exist_ok=True)
+    for t in tabs:
+        report.write_table(t, out)
+        if echo:
+            print("\n" + report.to_text(t))
+    params = facts["scenario_parameters"]
+    readme = report.join_markdown(
+        tables.readme_tables(res),
+        preamble=(f"<!-- written by python -m experiments.reproduce_paper"
+                  f"{' --quick' if cfg.quick else ''}; do not edit by hand -->\n"
+                  f"{facts['agent']}."), heading="####")
+    readme += "\n" + report.to_markdown(tabs[-2], "####")
+    readme += "\n" + report.to_markdown(tabs[-1], "####")
+    readme += "\n" + parameters_markdown(params)
+    t_fig = time.perf_counter()
+    if cfg.figures:
+        figs = make_figures(res, sweeps, out)
+        # Relative to the working directory: the snippet goes into the repository's README.
+        fig = Path(os.path.relpath(out / "fig06a_random_pitch.png", Path.cwd())).as_posix()
+        readme += f"\n![Pitch on the random road, every controller]({fig})\n"
+        facts["figures"] = [p.name for p in figs]
+    facts["figures_time_s"] = time.perf_counter() - t_fig
+    (out / "README_tables.md").write_text(readme)
+    doc = results_json(res, tabs, cfg, facts, sweeps)
+    report.write_json(doc, out / "results.json")
+    if echo:
+        print(f"\n{facts['agent']}. {facts['n_trucks']} episodes in "
+              f"{facts['wall_time_s']:.1f} s ({cfg.jobs} jobs), figures "
+              f"{facts['figures_time_s']:.1f} s; written to {out}/")
+    return doc
+
+
+def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="firetruck-reproduce",
+                                description="Reproduce the paper's Tables 2, 3, 5 and figures.")
+    p.add_argument("--quick", action="store_true",
+                   help="2 road seeds, 1 sensitivity seed, 2 points per sweep (for tests)")
+    p.add_argument("--out", type=Path, default=Path("results"), help="output folder")
+    p.add_argument("--seeds", type=int, default=None,
+                   help="number of random-road seeds (0..N-1); default 8, quick 2")
+    p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
+                   help="worker processes (default: min(2, CPUs))")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--no-agent", action="store_true", help="skip the pretrained agent's row")
+    p.add_argument("--agent", default=None, metavar="PATH",
+                   help="a saved agent (stem, .zip or .json) for the agent row instead of the "
+                        "shipped one")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p.parse_args(argv)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = parse_args(argv)
+    changes: dict[str, Any] = {"jobs": args.jobs, "figures": not args.no_figures,
+                               "include_agent": not args.no_agent, "agent_path": args.agent}
+    if args.seeds is not None:
+        if args.seeds < 1:
+            raise SystemExit(f"--seeds = {args.seeds} must be >= 1")
+        changes["seeds"] = tuple(range(args.seeds))
+    cfg = quick_config(**changes) if args.quick else HarnessConfig(**changes)
+    reproduce(cfg, args.out, progress=not args.no_progress)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

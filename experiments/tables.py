@@ -1,0 +1,336 @@
+"""Build the report's tables from task results (pure: numbers in, :class:`Table` out).
+
+Our numbers sit beside the paper's (:mod:`experiments.paper_values`) with the differences.
+Random-road values are the mean (± sample std) over road seeds; reductions are computed from
+the means, as a reader would from the table. Display units: mm, deg, kN, kW, %.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import paper_values as pv
+from .cases import AGENT_KEY, CASES, CONTROLLER_LABELS, TaskResult
+from .metrics import METRIC_BY_KEY, percent_reduction
+from .report import Cell, Table
+
+QUANTITIES = ("heave", "pitch", "roll")
+MAIN = "main"
+SENS = "sensitivity"
+
+
+@dataclass(frozen=True)
+class Results:
+    """All task results keyed by (group, case, controller, variant), and run facts."""
+
+    by_key: Mapping[tuple[str, str, str, str], TaskResult]
+    controllers: tuple[str, ...]
+    seeds: tuple[int, ...]
+    agent_note: str = ""
+
+    def summaries(self, case: str, controller: str, group: str = MAIN,
+                  variant: str = "") -> tuple[dict[str, float], ...]:
+        return self.by_key[(group, case, controller, variant)].summaries
+
+    def has(self, case: str, controller: str, group: str = MAIN, variant: str = "") -> bool:
+        return (group, case, controller, variant) in self.by_key
+
+    def values(self, case: str, controller: str, metric: str, group: str = MAIN,
+               variant: str = "") -> np.ndarray:
+        """Per-seed values of ``metric`` in display units."""
+        f = METRIC_BY_KEY[metric].factor
+        return np.array([s[metric] * f for s in self.summaries(case, controller, group,
+                                                               variant)])
+
+    def mean(self, case: str, controller: str, metric: str, group: str = MAIN,
+             variant: str = "") -> float:
+        return float(np.mean(self.values(case, controller, metric, group, variant)))
+
+    def std(self, case: str, controller: str, metric: str, group: str = MAIN,
+            variant: str = "") -> float:
+        v = self.values(case, controller, metric, group, variant)
+        return float(v.std(ddof=1)) if v.size > 1 else 0.0
+
+
+NEGLIGIBLE = 1e-9
+"""A reference below this (in display units: mm, deg) is treated as zero: no % is given
+(e.g. the roll of a perfectly symmetric two-sided obstacle)."""
+
+
+def _pct(value: float, reference: float) -> float | None:
+    """The paper's improvement [%], or None when the reference is negligible."""
+    return None if abs(reference) < NEGLIGIBLE else percent_reduction(value, reference)
+
+
+def label(controller: str) -> str:
+    return CONTROLLER_LABELS.get(controller, controller)
+
+
+def _unit(q: str) -> str:
+    return pv.QUANTITY_UNITS[q]
+
+
+def _with_agent(res: Results, rows: Sequence[str]) -> list[str]:
+    return [*rows, AGENT_KEY] if AGENT_KEY in res.controllers else list(rows)
+
+
+def table2(res: Results, stroke_limit_m: float | None = None) -> Table:
+    """RMS on the random road: passive, ADRC, MADRC (+ agent), ours vs the paper; with
+    ``stroke_limit_m`` [m] a note counts the episodes that crossed a physical limit."""
+    case = "paper_random"
+    n = len(res.summaries(case, "passive"))
+    rows: list[tuple[Cell, ...]] = []
+    for q in QUANTITIES:
+        m = f"{q}_rms"
+        ref = res.mean(case, "passive", m)
+        for c in _with_agent(res, ("passive", "adrc", "madrc")):
+            ours = res.mean(case, c, m)
+            paper = pv.TABLE2_RMS.get((q, c))
+            red = None if c == "passive" else _pct(ours, ref)
+            p_red = pv.TABLE2_REDUCTION_PCT.get((q, c))
+            rows.append((q, _unit(q), label(c), ours, res.std(case, c, m), red, paper, p_red,
+                         None if paper is None else ours - paper))
+    return Table("table2_rms_random_road",
+                 f"Table 2: RMS attitude, random road 10 km/h + sinusoidal spray "
+                 f"(mean ± std over {n} road seeds)",
+                 ("quantity", "unit", "controller", "ours", "ours std",
+                  "ours reduction vs passive [%]", "paper", "paper reduction [%]",
+                  "ours - paper"), tuple(rows),
+                 notes=("Angles in degrees (errata 22). Reductions from the means.",
+                        "Flow 0-120 L/s, not L/min (errata 13).",
+                        *_limit_notes(res, case, ("passive", "adrc", "madrc"),
+                                      stroke_limit_m)))
+
+
+def _limit_notes(res: Results, case: str, controllers: Sequence[str],
+                 stroke_limit_m: float | None) -> tuple[str, ...]:
+    if stroke_limit_m is None:
+        return ()
+    out = []
+    for c in controllers:
+        runs = res.summaries(case, c)
+        k = sum(limits_crossed(x, stroke_limit_m) for x in runs)
+        if k:
+            out.append(f"{label(c)}: {k} of {len(runs)} episodes crossed the bump stop "
+                       f"(±{1e3 * stroke_limit_m:g} mm) or lifted a wheel; the linear model "
+                       "runs on through it.")
+    return tuple(out)
+
+
+def table2_text(res: Results) -> Table:
+    """The text after Table 2: MADRC's further reduction over ADRC, in points of passive."""
+    case = "paper_random"
+    rows = []
+    for q in QUANTITIES:
+        m = f"{q}_rms"
+        ref = res.mean(case, "passive", m)
+        ours = 100.0 * (res.mean(case, "adrc", m) - res.mean(case, "madrc", m)) / ref
+        paper = pv.TABLE2_MADRC_OVER_ADRC_PP[q]
+        rows.append((q, ours, paper, ours - paper))
+    return Table("table2_madrc_over_adrc", "Table 2 text: MADRC reduction minus ADRC reduction "
+                 "(percentage points of passive, errata 21)",
+                 ("quantity", "ours [pp]", "paper [pp]", "ours - paper [pp]"), tuple(rows))
+
+
+def _p2p_comparison(res: Results, key: str, title: str, case_of: Mapping[str, str],
+                    quantities: Sequence[str], reference: str, others: Sequence[str],
+                    paper_p2p: Mapping[tuple[str, ...], float],
+                    paper_diff: Mapping[tuple[str, ...], float],
+                    paper_pct: Mapping[tuple[str, ...], float], notes: tuple[str, ...]) -> Table:
+    rows: list[tuple[Cell, ...]] = []
+    for q in quantities:
+        for col, case in case_of.items():
+            ref = res.mean(case, reference, f"{q}_p2p")
+            pk = (q,) if col == "" else (q, col)
+            for c in (reference, *_with_agent(res, others)):
+                ours = res.mean(case, c, f"{q}_p2p")
+                paper = paper_p2p.get((*pk, c))
+                is_ref = c == reference
+                diff = None if is_ref else ref - ours
+                pct = None if is_ref else _pct(ours, ref)
+                p_diff = None if is_ref or c == AGENT_KEY else paper_diff.get(pk)
+                p_pct = None if is_ref or c == AGENT_KEY else paper_pct.get(pk)
+                rows.append((q, _unit(q), *((col,) if col else ()), label(c), ours, paper,
+                             None if paper is None else ours - paper, diff, p_diff, pct, p_pct))
+    case_col = ("case",) if "" not in case_of else ()
+    return Table(key, title, ("quantity", "unit", *case_col, "controller", "ours p2p",
+                              "paper p2p", "ours - paper", f"ours difference vs {reference}",
+                              "paper difference", "ours improvement [%]",
+                              "paper improvement [%]"), tuple(rows), notes=notes)
+
+
+def table3(res: Results) -> Table:
+    """Peak-to-peak on the sinusoidal road: conventional-model ADRC vs integrated MADRC."""
+    return _p2p_comparison(
+        res, "table3_p2p_sine_road", "Table 3: peak-to-peak attitude, sinusoidal road "
+        "(conventional model vs integrated MADRC)", {"": "paper_sine"}, QUANTITIES,
+        "conventional", ("madrc",), pv.TABLE3_P2P,
+        {(q,): v for q, v in pv.TABLE3_DIFFERENCE.items()},
+        {(q,): v for q, v in pv.TABLE3_IMPROVEMENT_PCT.items()},
+        ("Paper's 'integrated model' row = MADRC; 'conventional model' = ADRC designed "
+         "without boom and spray (baselines.registry).",))
+
+
+def table5(res: Results) -> Table:
+    """Peak-to-peak pitch and roll over the triangular obstacle: passive vs MADRC."""
+    return _p2p_comparison(
+        res, "table5_p2p_obstacle", "Table 5: peak-to-peak pitch and roll, triangular "
+        "obstacle at 3.2 km/h (passive vs integrated MADRC)", pv.TABLE5_CASES,
+        ("pitch", "roll"), "passive", ("madrc",), pv.TABLE5_P2P, pv.TABLE5_DIFFERENCE,
+        pv.TABLE5_IMPROVEMENT_PCT,
+        ("The paper's Table 5 is a test on the real JP32G; here it is its simulated twin.",
+         *_settle_notes(),
+         "Paper roll two-sides difference printed 0.08; its rows give 0.09 (errata 21)."))
+
+
+ALL_METRICS: tuple[str, ...] = ("heave_rms", "pitch_rms", "roll_rms", "heave_p2p", "pitch_p2p",
+                                "roll_p2p", "stroke_max_abs", "tyre_force_min", "force_rms",
+                                "force_peak", "power_mean", "power_peak")
+
+
+def limits_crossed(summary: dict[str, float], stroke_limit_m: float) -> bool:
+    """True if the suspension passed its bump stop or a tyre lost contact (load < 0)."""
+    return summary["stroke_max_abs"] > stroke_limit_m or summary["tyre_force_min"] < 0.0
+
+
+def all_controllers(res: Results, stroke_limit_m: float) -> Table:
+    """Every controller on every case: attitude, stroke, actuator force and power, and how
+    many episodes crossed a physical limit (``stroke_limit_m`` [m] or a negative tyre load)."""
+    rows: list[tuple[Cell, ...]] = []
+    for case in CASES:
+        if not res.has(case, "passive"):
+            continue
+        passive = {q: res.mean(case, "passive", f"{q}_rms") for q in QUANTITIES}
+        for c in res.controllers:
+            if not res.has(case, c):
+                continue
+            vals = [res.mean(case, c, m) for m in ALL_METRICS]
+            cost = sum(res.mean(case, c, f"{q}_rms") / passive[q] for q in QUANTITIES)
+            crossed = sum(limits_crossed(x, stroke_limit_m) for x in res.summaries(case, c))
+            rows.append((case, label(c), len(res.summaries(case, c)), *vals, cost, crossed))
+    cols = tuple(f"{METRIC_BY_KEY[m].label} [{METRIC_BY_KEY[m].display_unit}]"
+                 for m in ALL_METRICS)
+    return Table("all_controllers", "All controllers on all cases (means over seeds)",
+                 ("case", "controller", "seeds", *cols, "cost J [-]", "limit crossed"),
+                 tuple(rows), notes=(
+                     f"limit crossed: episodes whose stroke passed the bump stop "
+                     f"(±{1e3 * stroke_limit_m:g} mm) or with a tyre load < 0; the linear "
+                     "model runs on, as in the paper's 10 s simulations (no termination).",
+                     "J = sum over heave, pitch, roll of RMS / passive RMS (passive = 3).",
+                     "Power = mean / peak over time of sum_i |U_i * stroke rate_i| at the "
+                     "control rate; stroke max = largest |stroke| of the 6 struts."))
+
+
+def sensitivity(res: Results,
+                sweeps: Sequence[tuple[str, str, Sequence[tuple[str, float]]]]) -> Table:
+    """MADRC-over-ADRC RMS reduction per swept parameter value.
+
+    ``sweeps``: (sweep key, parameter label, [(variant name, value in the label's unit)]).
+    Columns: for each quantity the
+    reduction of MADRC against ADRC [%] and in points of passive [pp], and J of both."""
+    rows: list[tuple[Cell, ...]] = []
+    case = "paper_random"
+    for key, param, variants in sweeps:
+        for var, x in variants:
+            cells: list[Cell] = [param, float(x)]
+            rms = {c: {q: res.mean(case, c, f"{q}_rms", SENS, var) for q in QUANTITIES}
+                   for c in ("passive", "adrc", "madrc")}
+            for q in QUANTITIES:
+                cells.append(_pct(rms["madrc"][q], rms["adrc"][q]))
+            for q in QUANTITIES:
+                cells.append(100.0 * (rms["adrc"][q] - rms["madrc"][q]) / rms["passive"][q])
+            for c in ("adrc", "madrc"):
+                cells.append(sum(rms[c][q] / rms["passive"][q] for q in QUANTITIES))
+            for c in ("adrc", "madrc"):
+                cells.append(max(res.values(case, c, "force_peak", SENS, var)))
+            rows.append((key, *cells))
+    n = len(res.by_key[next(k for k in res.by_key if k[0] == SENS)].summaries) if rows else 0
+    return Table("sensitivity", f"Sensitivity of the MADRC-over-ADRC advantage (random road, "
+                 f"{n} seeds)", ("sweep", "parameter", "value",
+                                 *(f"{q} MADRC vs ADRC [%]" for q in QUANTITIES),
+                                 *(f"{q} gain [pp of passive]" for q in QUANTITIES),
+                                 "J ADRC", "J MADRC", "ADRC force peak [kN]",
+                                 "MADRC force peak [kN]"), tuple(rows),
+                 notes=("Positive = MADRC lower than ADRC. Force peak = largest over the seeds; "
+                        "at the actuator limit the advantage is lost to saturation.",))
+
+
+def _pm(mean: float, std: float, digits: int) -> str:
+    return f"{mean:.{digits}f} ± {std:.{digits}f}" if std else f"{mean:.{digits}f}"
+
+
+def readme_tables(res: Results) -> list[Table]:
+    """Compact "ours (paper)" versions of Tables 2, 3 and 5 for the README."""
+    d = {"heave": 3, "pitch": 3, "roll": 3}
+    case = "paper_random"
+    t2_rows = []
+    for q in QUANTITIES:
+        ref = res.mean(case, "passive", f"{q}_rms")
+        cells: list[Cell] = [f"{q} RMS [{_unit(q)}]"]
+        for c in _with_agent(res, ("passive", "adrc", "madrc")):
+            m, s = res.mean(case, c, f"{q}_rms"), res.std(case, c, f"{q}_rms")
+            txt = _pm(m, s, d[q])
+            if c != "passive":
+                txt += f" ({-_pct(m, ref):+.1f} %)"
+            paper = pv.TABLE2_RMS.get((q, c))
+            if paper is not None:
+                pr = pv.TABLE2_REDUCTION_PCT.get((q, c))
+                txt += f"; paper {paper:.3f}" + (f" ({-pr:+.2f} %)" if pr else "")
+            cells.append(txt)
+        t2_rows.append(tuple(cells))
+    ctrl2 = [label(c) for c in _with_agent(res, ("passive", "adrc", "madrc"))]
+    n = len(res.summaries(case, "passive"))
+    t2 = Table("readme_table2", f"Table 2 — RMS on the random road (mean ± std over {n} seeds; "
+               "paper values after the semicolon)", ("", *ctrl2), tuple(t2_rows),
+               notes=("Percentages: change against passive, from the means. Angles in degrees "
+                      "(errata 22); spray 0–120 L/s (errata 13).",))
+
+    def p2p_rows(cases: Mapping[str, str], qs: Sequence[str], ctrls: Sequence[str],
+                 paper: Mapping[tuple[str, ...], float]) -> tuple[tuple[Cell, ...], ...]:
+        rows = []
+        ref_c = ctrls[0]
+        for q in qs:
+            for col, case in cases.items():
+                ref = res.mean(case, ref_c, f"{q}_p2p")
+                cells: list[Cell] = [f"{q}{' ' + col.replace('_', ' ') if col else ''} "
+                                     f"[{_unit(q)}]"]
+                for c in _with_agent(res, ctrls):
+                    m = res.mean(case, c, f"{q}_p2p")
+                    pct = _pct(m, ref)
+                    txt = f"{m:.3f}" if c == ref_c or pct is None else (
+                        f"{m:.3f} ({-pct:+.1f} %)")
+                    p = paper.get((q, c) if not col else (q, col, c))
+                    if p is not None:
+                        txt += f"; paper {p:.2f}"
+                    cells.append(txt)
+                rows.append(tuple(cells))
+        return tuple(rows)
+
+    t3 = Table("readme_table3", "Table 3 — peak-to-peak on the sinusoidal road",
+               ("", *(label(c) for c in _with_agent(res, ("conventional", "madrc")))),
+               p2p_rows({"": "paper_sine"}, QUANTITIES, ("conventional", "madrc"),
+                        pv.TABLE3_P2P))
+    t5 = Table("readme_table5", "Table 5 — peak-to-peak over the triangular obstacle, 3.2 km/h",
+               ("", *(label(c) for c in _with_agent(res, ("passive", "madrc")))),
+               p2p_rows(pv.TABLE5_CASES, ("pitch", "roll"), ("passive", "madrc"),
+                        pv.TABLE5_P2P),
+               notes=(*_settle_notes(), *_symmetric_note(res)))
+    return [t2, t3, t5]
+
+
+def _settle_notes() -> tuple[str, ...]:
+    """Say from when the obstacle cases' metrics are taken, if not from the start."""
+    return tuple(f"{c}: metrics from t = {CASES[c].settle_s:g} s (start-up left out)."
+                 for c in pv.TABLE5_CASES.values() if CASES[c].settle_s > 0.0)
+
+
+def _symmetric_note(res: Results) -> tuple[str, ...]:
+    """Say so when the passive truck does not roll on the two-sided obstacle."""
+    if abs(res.mean("bump_two_sides", "passive", "roll_p2p")) >= NEGLIGIBLE:
+        return ()
+    return ("The simulated two-sided obstacle is exactly symmetric, so the passive truck does "
+            "not roll on it and no roll improvement can be given; the paper's 0.55° comes "
+            "from the real test.",)
