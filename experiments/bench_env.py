@@ -1,0 +1,132 @@
+"""Env-steps per second of FireTruckAttitude-v0 next to CartPole-v1 and Pendulum-v1.
+
+Run: ``python -m experiments.bench_env [--repeats 5] [--blas-threads 1] [--quick]``
+
+Everything is measured in the same run, as the median over repeats of steps/s; every repeat
+runs long enough to include the env's chunk refills and episode resets. Targets (issue 3, on
+2 CPU cores): single env without base controller >= Pendulum-v1; with MADRC >= Pendulum/4;
+vector env at N = 4096 >= 5,000,000 env-steps/s without base, >= 500,000 with MADRC.
+
+``--blas-threads`` sets OPENBLAS/OMP/MKL thread counts before numpy is imported: on a busy
+2-core machine multi-threaded BLAS can make the mid-sized products of the vector env many
+times slower (the numbers printed say which setting was used).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+from collections.abc import Callable
+
+TARGET_VECTOR_NONE = 5_000_000
+TARGET_VECTOR_MADRC = 500_000
+
+
+def _parse() -> argparse.Namespace:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--repeats", type=int, default=5, help="repeats per measurement (median)")
+    p.add_argument("--blas-threads", type=int, default=None,
+                   help="BLAS threads (default: the library's own choice)")
+    p.add_argument("--scenario", default="paper_random", help="scenario of the truck env")
+    p.add_argument("--quick", action="store_true", help="short runs (smoke test)")
+    return p.parse_args()
+
+
+def _rate(run: Callable[[int], int], n: int, repeats: int) -> float:
+    """Median over repeats of (env-steps done by run(n)) / seconds."""
+    run(max(1, n // 10))  # warm-up
+    rates = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        done = run(n)
+        rates.append(done / (time.perf_counter() - t0))
+    return statistics.median(rates)
+
+
+def _single(make: Callable[[], object], n_steps: int, repeats: int) -> float:
+    import numpy as np
+
+    env = make()
+    env.reset(seed=0)
+    action = np.zeros(env.action_space.shape, dtype=env.action_space.dtype)
+
+    def run(n: int) -> int:
+        for _ in range(n):
+            _, _, term, trunc, _ = env.step(action)
+            if term or trunc:
+                env.reset()
+        return n
+
+    return _rate(run, n_steps, repeats)
+
+
+def _vector(n_envs: int, n_steps: int, repeats: int, **kwargs: object) -> float:
+    import gymnasium as gym
+    import numpy as np
+
+    venv = gym.make_vec("FireTruckAttitude-v0", num_envs=n_envs,
+                        vectorization_mode="vector_entry_point", **kwargs)
+    venv.reset(seed=0)
+    action = np.zeros((n_envs, 6), dtype=np.float32)
+
+    def run(n: int) -> int:
+        for _ in range(n):
+            venv.step(action)
+        return n * n_envs
+
+    return _rate(run, n_steps, repeats)
+
+
+def main() -> None:
+    args = _parse()
+    if args.blas_threads is not None:
+        for var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+            os.environ[var] = str(args.blas_threads)
+    import gymnasium as gym
+
+    import truck_env  # noqa: F401  (registers the env)
+
+    q = 0.1 if args.quick else 1.0
+    r = 1 if args.quick else args.repeats
+    scen = {"scenario": args.scenario}
+    rows: list[tuple[str, float, str]] = []
+    print(f"# python {sys.version.split()[0]}, cores {os.cpu_count()}, BLAS threads "
+          f"{args.blas_threads or 'default'}, scenario {args.scenario}, median of {r}",
+          flush=True)
+
+    def report(name: str, rate: float, note: str = "") -> None:
+        rows.append((name, rate, note))
+        print(f"{name:42s} {rate:>14,.0f} env-steps/s  {note}", flush=True)
+
+    cart = _single(lambda: gym.make("CartPole-v1"), int(20000 * q), r)
+    report("CartPole-v1", cart)
+    pend = _single(lambda: gym.make("Pendulum-v1"), int(20000 * q), r)
+    report("Pendulum-v1", pend)
+    single = _single(lambda: gym.make("FireTruckAttitude-v0", **scen), int(20000 * q), r)
+    report("FireTruckAttitude-v0 single, no base", single,
+           _verdict(single, pend, "Pendulum-v1"))
+    madrc = _single(lambda: gym.make("FireTruckAttitude-v0", base_controller="madrc", **scen),
+                    int(3000 * q), r)
+    report("FireTruckAttitude-v0 single, MADRC base", madrc,
+           _verdict(madrc, pend / 4, "Pendulum-v1 / 4"))
+    for base in (None, "madrc"):
+        for n in (1, 64, 1024, 4096):
+            steps = max(120, int(min(3000, 400_000 // n) * q)) if base is None else \
+                max(60, int(min(600, 40_000 // n) * q))
+            rate = _vector(n, steps, r, base_controller=base, **scen)
+            note = ""
+            if n == 4096:
+                target = TARGET_VECTOR_NONE if base is None else TARGET_VECTOR_MADRC
+                note = _verdict(rate, target, f"{target:,}")
+            report(f"vector N={n}, {'MADRC base' if base else 'no base'}", rate, note)
+
+
+def _verdict(rate: float, target: float, name: str) -> str:
+    return f"{'meets' if rate >= target else 'MISSES'} target >= {name} ({rate / target:.2f}x)"
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,185 @@
+"""Keyword arguments of FireTruckAttitude-v0 (single and vector) and of ``reset(options=...)``.
+
+Both envs take the same keyword arguments (unknown ones raise, naming them):
+
+==================== ============================================================================
+``scenario``         name in :data:`truck_env.scenarios.SCENARIOS` or a ``Scenario`` (default
+                     ``"paper_random"``); ``scenario_kwargs`` its factory's arguments
+``randomization``    ``DomainRandomization``, a dict of its fields, or None (default)
+``base_controller``  None (action = forces), a ``baselines.CONTROLLERS`` name, or an object
+                     with ``reset(mask)`` / ``compute(meas) -> forces`` (Contract 2) built for
+                     the env's number of trucks; ``controller_kwargs`` go to
+                     ``baselines.make_controller``
+``control_dt_s``     control step [s], default 0.01; a whole number of plant steps
+``plant_dt_s``       plant step [s], default ``params.sim.plant_dt_s`` (1 ms)
+``params``           ``TruckParams`` (default Table 1)
+``force_limit_n``    actuator saturation and action scale [N], default 25 kN
+``actuator_lag_s``   servo first-order lag [s], default 0 (none)
+``residual_scale``   residual authority with a base controller, fraction of the limit (0.2)
+``reward_weights``   ``RewardWeights`` or dict of its fields
+``termination``      ``TerminationLimits`` or dict of its fields
+``sensor_noise_std`` None, 31 stds or {measurement name: std} (SI units)
+``include_base_force``, ``preview_distances_m``, ``preview_scale_m``: observation extras
+``chunk_steps``      control steps of inputs precomputed per refill (None: automatic)
+``render_mode``      None, "rgb_array" or "human"
+==================== ============================================================================
+
+``reset(options=...)`` keys (this episode only): ``scenario``, ``scenario_kwargs``,
+``road_seed`` (fixes the random road instead of drawing it), ``randomization``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, fields
+from typing import Any
+
+from .actuator import DEFAULT_FORCE_LIMIT_N, DEFAULT_RESIDUAL_SCALE, ActuatorParams
+from .observation import DEFAULT_PREVIEW_SCALE_M, ObservationConfig
+from .params import SimulationParams, TruckParams
+from .reward import RewardWeights
+from .scenarios import (
+    DEFAULT_SCENARIO,
+    SCENARIOS,
+    DomainRandomization,
+    Scenario,
+    make_scenario,
+)
+from .termination import TerminationLimits
+
+RESET_OPTIONS = ("scenario", "scenario_kwargs", "road_seed", "randomization")
+RENDER_MODES = (None, "rgb_array", "human")
+
+
+def _dataclass_from(cls: type, value: Any, name: str) -> Any:
+    if value is None:
+        return cls()
+    if isinstance(value, cls):
+        return value
+    if isinstance(value, Mapping):
+        allowed = [f.name for f in fields(cls)]
+        unknown = sorted(set(value) - set(allowed))
+        if unknown:
+            raise TypeError(f"{name}: unknown field(s) {unknown}; allowed: {allowed}")
+        return cls(**value)
+    raise TypeError(f"{name} must be a {cls.__name__}, a dict of its fields or None, got "
+                    f"{type(value).__name__}")
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Validated env configuration (see the module docstring)."""
+
+    params: TruckParams
+    scenario: Scenario
+    randomization: DomainRandomization | None
+    base_controller: Any
+    controller_kwargs: tuple[tuple[str, Any], ...]
+    control_dt_s: float
+    actuator: ActuatorParams
+    reward_weights: RewardWeights
+    termination: TerminationLimits
+    observation: ObservationConfig
+    chunk_steps: int | None
+    render_mode: str | None
+
+
+def build_config(scenario: str | Scenario = DEFAULT_SCENARIO,
+                 scenario_kwargs: Mapping[str, Any] | None = None,
+                 randomization: DomainRandomization | Mapping[str, Any] | None = None,
+                 base_controller: Any = None,
+                 controller_kwargs: Mapping[str, Any] | None = None,
+                 control_dt_s: float = 0.01, plant_dt_s: float | None = None,
+                 params: TruckParams | None = None,
+                 force_limit_n: float = DEFAULT_FORCE_LIMIT_N, actuator_lag_s: float = 0.0,
+                 residual_scale: float = DEFAULT_RESIDUAL_SCALE,
+                 reward_weights: RewardWeights | Mapping[str, Any] | None = None,
+                 termination: TerminationLimits | Mapping[str, Any] | None = None,
+                 sensor_noise_std: Any = None, include_base_force: bool = False,
+                 preview_distances_m: tuple[float, ...] = (),
+                 preview_scale_m: float = DEFAULT_PREVIEW_SCALE_M,
+                 chunk_steps: int | None = None, render_mode: str | None = None) -> EnvConfig:
+    """Validate the env's keyword arguments into an :class:`EnvConfig`."""
+    params = TruckParams() if params is None else params
+    if not isinstance(params, TruckParams):
+        raise TypeError(f"params must be a TruckParams, got {type(params).__name__}")
+    if plant_dt_s is not None:
+        params = params.with_changes(sim=SimulationParams(plant_dt_s=float(plant_dt_s)))
+    if render_mode not in RENDER_MODES:
+        raise ValueError(f"render_mode = {render_mode!r}; allowed: {RENDER_MODES}")
+    if base_controller is None and include_base_force:
+        raise ValueError("include_base_force=True needs a base_controller")
+    if base_controller is None and controller_kwargs:
+        raise ValueError("controller_kwargs given without a base_controller")
+    if base_controller is not None and not isinstance(base_controller, str):
+        missing = [m for m in ("reset", "compute") if not callable(getattr(base_controller,
+                                                                           m, None))]
+        if missing:
+            raise TypeError(f"base_controller object lacks method(s) {missing} (Contract 2)")
+    return EnvConfig(
+        params=params,
+        scenario=make_scenario(scenario, **dict(scenario_kwargs or {})),
+        randomization=DomainRandomization.from_any(randomization),
+        base_controller=base_controller,
+        controller_kwargs=tuple(sorted(dict(controller_kwargs or {}).items())),
+        control_dt_s=float(control_dt_s),
+        actuator=ActuatorParams(force_limit_n=force_limit_n, lag_s=actuator_lag_s,
+                                residual_scale=residual_scale),
+        reward_weights=_dataclass_from(RewardWeights, reward_weights, "reward_weights"),
+        termination=_dataclass_from(TerminationLimits, termination, "termination"),
+        observation=ObservationConfig(noise_std=sensor_noise_std,
+                                      include_base_force=bool(include_base_force),
+                                      preview_distances_m=tuple(preview_distances_m),
+                                      preview_scale_m=preview_scale_m),
+        chunk_steps=chunk_steps, render_mode=render_mode)
+
+
+def make_base_controller(config: EnvConfig, n_envs: int) -> Any:
+    """Resolve ``base_controller``: a baselines name (imported lazily here) or the object."""
+    ctrl = config.base_controller
+    if ctrl is None or not isinstance(ctrl, str):
+        return ctrl
+    import baselines  # lazy: truck_env must not import baselines at import time
+
+    names = tuple(getattr(baselines, "CONTROLLERS", ()))
+    if ctrl not in names:
+        raise ValueError(f"base_controller = {ctrl!r}; allowed: None, an object, or one of "
+                         f"{names}")
+    return baselines.make_controller(ctrl, config.params, dt_s=config.params.sim.plant_dt_s,
+                                     n_envs=n_envs, **dict(config.controller_kwargs))
+
+
+@dataclass(frozen=True)
+class ResetOptions:
+    """Parsed ``reset(options=...)``."""
+
+    scenario: Scenario
+    randomization: DomainRandomization | None
+    road_seed: int | None
+
+
+def parse_options(config: EnvConfig, options: Mapping[str, Any] | None) -> ResetOptions:
+    """Validate reset options against the env's config; unknown keys raise."""
+    opts = dict(options or {})
+    unknown = sorted(set(opts) - set(RESET_OPTIONS))
+    if unknown:
+        raise ValueError(f"reset(options=...): unknown key(s) {unknown}; allowed: "
+                         f"{list(RESET_OPTIONS)}")
+    scenario = config.scenario
+    if "scenario" in opts or "scenario_kwargs" in opts:
+        # scenario_kwargs alone apply to the configured scenario's factory defaults
+        default = config.scenario.name if config.scenario.name in SCENARIOS else config.scenario
+        scenario = make_scenario(opts.get("scenario", default),
+                                 **dict(opts.get("scenario_kwargs") or {}))
+    randomization = config.randomization
+    if "randomization" in opts:
+        randomization = DomainRandomization.from_any(opts["randomization"])
+    seed = opts.get("road_seed")
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int)
+                             or not 0 <= seed < 2**63):
+        raise ValueError(f"reset option road_seed = {seed!r}; allowed: an int in [0, 2**63)")
+    return ResetOptions(scenario, randomization, seed)
+
+
+__all__ = ["RENDER_MODES", "RESET_OPTIONS", "EnvConfig", "ResetOptions", "build_config",
+           "make_base_controller", "parse_options"]

@@ -1,0 +1,283 @@
+"""Fused linear maps of the batched core: plant, actuator lag, sensors, tyre loads, reward
+features and limit checks in ONE matrix product per step (rows are trucks)::
+
+    out = [x | u | (base) | w | z_r[0] … z_r[m−1] | sig | 1] @ W
+    out = [x⁺ | meas (31) | tyre load (6) | road (6) | base force (6) | reward features (15)
+           | limit margins (22)]
+
+* ``x``: the 18-state plant (24 with the servo lag: the applied force is then a state);
+  ``u``: the action (control map: scaled by the force limit inside W) or the force [N]
+  (plant map); ``w``: generalised jet force, held; ``z_r[j]``: road under the wheels at plant
+  step j; ``sig``: [jet force, flow, 4 pose angles], passed through to the measurement.
+* Everything in ``out`` is linear (affine through the constant 1) in the inputs: the state
+  and measurement by the exact ZOH plant folded over the step (:mod:`truck_env.plant`), the
+  tyre load ``static − k_t (z_w − z_r)`` (plant.tyre_forces_n), the features whose squares
+  are the reward terms (:mod:`truck_env.reward`), and margins that are all < 0 while no
+  physical limit is crossed (:mod:`truck_env.termination`).
+
+Nothing here adds physics; it only composes the core's matrices.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .actuator import with_lag
+from .params import N_WHEELS, TruckParams
+from .plant import (
+    N_DOF,
+    N_JET,
+    N_STATE,
+    DiscretePlant,
+    input_matrices,
+    state_space,
+    static_equilibrium,
+    stiffness_matrix,
+)
+from .reward import REWARD_TERMS, RewardWeights
+from .sensors import I_ROLL, I_STROKE, N_LINEAR, N_MEAS, SensorModel
+from .termination import TerminationLimits
+
+N_SIG = 6
+"""Measurement tail passed through: jet force [N], flow [L/s], δ, γ, α, β [rad]."""
+N_FEAT = 3 + 2 * N_WHEELS
+"""Reward features: Z/Z_ref, θ/θ_ref, φ/φ_ref, U_i/U_max (6), s_i/s_limit (6)."""
+N_MARGIN = 4 * N_WHEELS - 2
+"""Limit margins (< 0 inside the limits): ±stroke − limit (12), min load − load (6),
+±roll − max roll (2), ±(ΣF_L − ΣF_R) − r·ΣF (2)."""
+_LEFT = np.array([0, 2, 4])
+_RIGHT = np.array([1, 3, 5])
+
+
+def fold(ad: np.ndarray, bd: np.ndarray, n_steps: int) -> tuple[np.ndarray, ...]:
+    """Compose ``n_steps`` steps of ``x⁺ = Ad x + Bd [U, z_r, w]`` (any state size).
+
+    Returns (phi, g_u, g_w, g_r) with g_r (S, 6·n) step-major: the algebra of
+    :meth:`truck_env.plant.DiscretePlant.folded`, which is fixed to the 18-state plant.
+    """
+    bu, br, bw = bd[:, :N_WHEELS], bd[:, N_WHEELS:2 * N_WHEELS], bd[:, 2 * N_WHEELS:]
+    powers = [np.eye(ad.shape[0])]
+    for _ in range(n_steps):
+        powers.append(ad @ powers[-1])
+    acc = sum(powers[:n_steps])
+    g_r = np.hstack([powers[n_steps - 1 - j] @ br for j in range(n_steps)])
+    return powers[n_steps], acc @ bu, acc @ bw, g_r
+
+
+@dataclass(frozen=True)
+class Layout:
+    """Row (input) and column (output) positions of a fused map with ``n_road`` samples.
+
+    Inputs ``[x | u | (base) | w | road | sig | 1]`` (``base``, the base controller's force,
+    only in the plant map: passed through to the output); outputs
+    ``[x⁺ | meas | tyre | road_last | base | feat | margin]``.
+    """
+
+    s: int
+    n_road: int
+    has_base: bool = False
+    with_now: bool = False
+    """Control map: the precomputed input also carries [sig at the step's start | 1] (7 rows
+    the map ignores) ahead of [sig at its end | 1], for the plant-rate sub-steps."""
+
+    @property
+    def n_in(self) -> int:
+        return self.ext.stop
+
+    @property
+    def u(self) -> slice:
+        return slice(self.s, self.s + N_WHEELS)
+
+    @property
+    def base_in(self) -> slice:
+        return slice(self.s + N_WHEELS, self.s + (2 if self.has_base else 1) * N_WHEELS)
+
+    @property
+    def ext(self) -> slice:
+        """[w | road | sig | 1]: the precomputed part of the input."""
+        start = self.base_in.stop
+        extra = N_SIG + 1 if self.with_now else 0
+        return slice(start, start + N_JET + N_WHEELS * self.n_road + extra + N_SIG + 1)
+
+    def road(self, j: int) -> slice:
+        start = self.ext.start + N_JET + N_WHEELS * j
+        return slice(start, start + N_WHEELS)
+
+    @property
+    def w(self) -> slice:
+        return slice(self.ext.start, self.ext.start + N_JET)
+
+    @property
+    def sig(self) -> slice:
+        return slice(self.ext.stop - 1 - N_SIG, self.ext.stop - 1)
+
+    # output columns
+    @property
+    def meas(self) -> slice:
+        return slice(self.s, self.s + N_MEAS)
+
+    def _after(self, start: int, size: int) -> slice:
+        return slice(start, start + size)
+
+    @property
+    def tyre(self) -> slice:
+        return self._after(self.meas.stop, N_WHEELS)
+
+    @property
+    def road_last(self) -> slice:
+        return self._after(self.tyre.stop, N_WHEELS)
+
+    @property
+    def base(self) -> slice:
+        return self._after(self.road_last.stop, N_WHEELS)
+
+    @property
+    def feat(self) -> slice:
+        return self._after(self.base.stop, N_FEAT)
+
+    @property
+    def margin(self) -> slice:
+        return self._after(self.feat.stop, N_MARGIN)
+
+    @property
+    def n_out(self) -> int:
+        return self.margin.stop
+
+
+@dataclass(frozen=True)
+class OutputSpec:
+    """What the derived outputs need: force limit, reward references, limits."""
+
+    force_limit_n: float
+    stroke_limit_m: float
+    reward: RewardWeights
+    limits: TerminationLimits
+
+    @property
+    def stop_limit_m(self) -> float:
+        return self.stroke_limit_m if self.limits.stroke_limit_m is None else \
+            self.limits.stroke_limit_m
+
+
+def term_aggregator(weights: RewardWeights) -> np.ndarray:
+    """(N_FEAT, 6): squared features -> [5 reward terms | reward]."""
+    agg = np.zeros((N_FEAT, len(REWARD_TERMS) + 1))
+    agg[0, 0] = agg[1, 1] = agg[2, 2] = 1.0
+    agg[3:3 + N_WHEELS, 3] = 1.0 / N_WHEELS
+    agg[3 + N_WHEELS:, 4] = 1.0 / N_WHEELS
+    agg[:, 5] = -agg[:, :5] @ weights.weights
+    return agg
+
+
+def _fat(phi: np.ndarray, g_u: np.ndarray, g_w: np.ndarray, g_r: np.ndarray,
+         c_meas: np.ndarray, d_meas: np.ndarray, u_scale: float, lagged: bool,
+         static_tyre: np.ndarray, kt: np.ndarray, spec: OutputSpec,
+         has_base: bool = False, with_now: bool = False) -> np.ndarray:
+    s, n_road = phi.shape[0], g_r.shape[1] // N_WHEELS
+    lay = Layout(s, n_road, has_base, with_now)
+    rows = lay.n_in
+    one = np.zeros((rows, 1))
+    one[-1] = 1.0
+    lin = np.zeros((rows, s + N_LINEAR))  # [x⁺ | linear measurement]
+    lin[:s, :s] = phi.T
+    lin[lay.u, :s] = u_scale * g_u.T
+    lin[lay.w, :s] = g_w.T
+    lin[lay.road(0).start:lay.road(n_road - 1).stop, :s] = g_r.T
+    lin[:, s:] = lin[:, :s] @ c_meas.T
+    # y sees the inputs held over the last plant step: U, w and the last road sample
+    lin[lay.u, s:] += u_scale * d_meas[:, :N_WHEELS].T
+    lin[lay.w, s:] += d_meas[:, 2 * N_WHEELS:].T
+    lin[lay.road(n_road - 1), s:] += d_meas[:, N_WHEELS:2 * N_WHEELS].T
+    applied = np.zeros((rows, N_WHEELS))
+    if lagged:
+        applied[:] = lin[:, N_STATE:N_STATE + N_WHEELS]
+    else:
+        applied[lay.u] = u_scale * np.eye(N_WHEELS)
+    sig = np.zeros((rows, N_SIG))
+    sig[lay.sig] = np.eye(N_SIG)
+    meas = np.hstack([lin[:, s:], applied, sig])
+    tyre = one * static_tyre - lin[:, 3:N_DOF] * kt
+    tyre[lay.road(n_road - 1)] += np.diag(kt)
+    road_last = np.zeros((rows, N_WHEELS))
+    road_last[lay.road(n_road - 1)] = np.eye(N_WHEELS)
+    base = np.zeros((rows, N_WHEELS))
+    if has_base:
+        base[lay.base_in] = np.eye(N_WHEELS)
+    r = spec.reward
+    feat = np.hstack([lin[:, 0:1] / r.heave_ref_m, lin[:, 1:2] / math.radians(r.pitch_ref_deg),
+                      lin[:, 2:3] / math.radians(r.roll_ref_deg),
+                      applied / spec.force_limit_n, meas[:, I_STROKE] / spec.stroke_limit_m])
+    lim = spec.limits
+    stroke, stop = meas[:, I_STROKE], spec.stop_limit_m
+    roll, roll_max = meas[:, I_ROLL:I_ROLL + 1], math.radians(lim.max_roll_deg)
+    left, right = tyre[:, _LEFT].sum(1, keepdims=True), tyre[:, _RIGHT].sum(1, keepdims=True)
+    ratio = lim.max_load_transfer_ratio
+    margin = np.hstack([stroke - stop * one, -stroke - stop * one,
+                        lim.min_tyre_force_n * one - tyre,
+                        roll - roll_max * one, -roll - roll_max * one,
+                        (left - right) - ratio * (left + right),
+                        (right - left) - ratio * (left + right)])
+    return np.hstack([lin[:, :s], meas, tyre, road_last, base, feat, margin])
+
+
+@dataclass(frozen=True)
+class PlantMaps:
+    """Fused maps for one parameter set (see the module docstring)."""
+
+    w_control: np.ndarray
+    """One control step of n plant steps, action input (scaled by the force limit)."""
+    w_plant: np.ndarray
+    """One plant step, force input [N] (base-controller mode)."""
+    w_reset: np.ndarray
+    """No time step: the outputs at the current state with held inputs (one road sample)."""
+    equilibrium: np.ndarray
+    """(9, 9) q = K⁻¹ [R | P] [z_r, w]: static equilibrium on a road with a jet."""
+    n_states: int
+    n_sub: int
+
+    @classmethod
+    def build(cls, params: TruckParams, n_sub: int, lag_s: float,
+              spec: OutputSpec) -> PlantMaps:
+        dt = params.sim.plant_dt_s
+        ss = state_space(params)
+        sensor = SensorModel.from_params(params, ss)
+        c, d = sensor.C, sensor.D
+        lagged = lag_s > 0.0
+        if lagged:
+            plant = DiscretePlant.from_state_space(with_lag(ss, lag_s), dt)
+            # the applied force is the lag state: it enters y through C, not through D
+            c_meas = np.hstack([c, d[:, :N_WHEELS]])
+            d_meas = np.hstack([np.zeros((N_LINEAR, N_WHEELS)), d[:, N_WHEELS:]])
+            folded = fold(plant.Ad, plant.Bd, n_sub)
+        else:
+            plant = DiscretePlant.from_state_space(ss, dt)
+            c_meas, d_meas = c, d
+            f = plant.folded(n_sub)
+            folded = (f.phi, f.g_actuator, f.g_jet, f.g_road)
+        s = plant.Ad.shape[0]
+        bd = plant.Bd
+        one_step = (plant.Ad, bd[:, :N_WHEELS], bd[:, 2 * N_WHEELS:],
+                    bd[:, N_WHEELS:2 * N_WHEELS])
+        still = (np.eye(s), np.zeros((s, N_WHEELS)), np.zeros((s, N_JET)),
+                 np.zeros((s, N_WHEELS)))
+        static = static_equilibrium(params).tyre_load_n
+        kt = np.asarray(params.vehicle.tyre_stiffness_n_per_m)
+        common = (c_meas, d_meas)
+        k = stiffness_matrix(params)
+        _, f_r, f_w = input_matrices(params)
+        return cls(
+            w_control=_fat(*folded, *common, spec.force_limit_n, lagged, static, kt, spec,
+                           with_now=True),
+            w_plant=_fat(*one_step, *common, 1.0, lagged, static, kt, spec, has_base=True),
+            w_reset=_fat(*still, *common, 1.0, lagged, static, kt, spec),
+            equilibrium=np.linalg.solve(k, np.hstack([f_r, f_w])),
+            n_states=s, n_sub=n_sub)
+
+    def initial_state(self, road_m: np.ndarray, jet_w: np.ndarray) -> np.ndarray:
+        """(N, S) rest at the static equilibrium for road heights (N, 6) and jet (N, 3)."""
+        x = np.zeros((road_m.shape[0], self.n_states))
+        x[:, :N_DOF] = np.hstack([road_m, jet_w]) @ self.equilibrium.T
+        return x

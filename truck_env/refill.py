@@ -1,0 +1,175 @@
+"""Batched precomputation of the per-truck inputs (road under the wheels, jet, pose) in chunks.
+
+Trucks are filled together, without a Python loop over them where it can be avoided:
+
+* deterministic roads (flat, sine, bump) are grouped by equal road objects and sampled with
+  one :func:`truck_env.roads.wheel_road_heights_m` call per group;
+* seeded gridded roads (white noise, ISO 8608), one per truck, are kept in a :class:`RoadBank`
+  and interpolated for all trucks at once with exactly the arithmetic of their ``heights_m``
+  (linear between grid points; a test checks the results are bit-identical);
+* flow profiles are grouped by profile object (the randomised flow is a per-truck scale),
+  held poses use per-truck lever arms computed once per episode, moving poses are grouped.
+
+Only sensor noise (one generator per truck) needs a loop over the trucks being filled.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from typing import Any
+
+import numpy as np
+
+from .params import N_WHEELS, VehicleParams
+from .roads import FlatRoad, wheel_distances_m, wheel_road_heights_m
+from .spray import BoomPose, jet_lever_arms, jet_reaction_force_n
+
+BLOCK_SAMPLES = 65_536
+"""Road samples interpolated per block (~0.5 MB per temporary: stays in cache)."""
+_TRACK_OF_WHEEL = np.array([0, 1, 0, 1, 0, 1])
+"""Left track (0) for wheels 0, 2, 4; right (1) for 1, 3, 5 (roads.WHEEL order)."""
+
+
+def is_gridded(road: Any) -> bool:
+    """Seeded random roads on a uniform grid (roads._GriddedRandomRoad and subclasses)."""
+    return all(hasattr(road, a) for a in ("grid_heights_m", "distance_range_m", "dx_m",
+                                          "n_points"))
+
+
+class RoadBank:
+    """The grids of the trucks' gridded roads, side by side, for batched interpolation."""
+
+    def __init__(self, n_envs: int) -> None:
+        self.n = n_envs
+        self.tracks = np.zeros((n_envs, 2, 2))
+        self.lo = np.zeros(n_envs)
+        self.hi = np.zeros(n_envs)
+        self.dx = np.ones(n_envs)
+        self.npts = np.full(n_envs, 2, dtype=np.intp)
+
+    def set(self, i: int, road: Any) -> None:
+        grid = np.ascontiguousarray(np.asarray(road.grid_heights_m).T)  # (2, n_points)
+        n = grid.shape[1]
+        if n > self.tracks.shape[2]:  # grow the bank to the longest road
+            bigger = np.zeros((self.n, 2, n))
+            bigger[:, :, :self.tracks.shape[2]] = self.tracks
+            self.tracks = bigger
+        self.tracks[i, :, :n] = grid
+        self.lo[i], self.hi[i] = road.distance_range_m
+        self.dx[i], self.npts[i] = road.dx_m, road.n_points
+
+    def heights(self, idx: np.ndarray, distance_m: np.ndarray, track: np.ndarray,
+                vehicle: VehicleParams | None = None) -> np.ndarray:
+        """Heights of trucks ``idx`` at distances (len(idx), ...) on ``track`` (broadcast to
+        the distances: 0 left, 1 right), as their roads' ``heights_m`` computes them. With
+        ``vehicle``, ``distance_m`` are front-axle distances and the result is the road under
+        each wheel (roads.wheel_road_heights_m), shape (len(idx), ..., 6).
+
+        Works through the trucks in blocks so that the temporaries stay in cache."""
+        per_truck = max(1, distance_m[0].size) * (N_WHEELS if vehicle is not None else 1)
+        block = max(1, BLOCK_SAMPLES // per_truck)
+        shape = ((*distance_m.shape, N_WHEELS) if vehicle is not None
+                 else np.broadcast_shapes(distance_m.shape, np.shape(track)))
+        out = np.empty(shape)
+        for a in range(0, len(idx), block):
+            d = distance_m[a:a + block]
+            if vehicle is not None:
+                d = wheel_distances_m(vehicle, d)
+            out[a:a + block] = self._heights(idx[a:a + block], d, track)
+        return out
+
+    def _heights(self, idx: np.ndarray, distance_m: np.ndarray, track: np.ndarray
+                 ) -> np.ndarray:
+        shape = (len(idx),) + (1,) * (distance_m.ndim - 1)
+        lo, hi = self.lo[idx].reshape(shape), self.hi[idx].reshape(shape)
+        if not (np.all(distance_m >= lo) and np.all(distance_m <= hi)):
+            raise ValueError("road sampled outside its generated range; increase length_m or "
+                             "lead_in_m of the scenario's road")
+        u = (distance_m - lo) / self.dx[idx].reshape(shape)
+        i = np.minimum(u.astype(np.intp), self.npts[idx].reshape(shape) - 2)
+        f = u - i
+        width = self.tracks.shape[2]
+        flat = (idx.reshape(shape) * 2 + track) * width + i
+        data = self.tracks.reshape(-1)
+        return data.take(flat) * (1.0 - f) + data.take(flat + 1) * f
+
+
+def road_heights(bank: RoadBank, roads: list[Any], idx: np.ndarray, vehicle: VehicleParams,
+                 front_m: np.ndarray, gridded: np.ndarray | None = None) -> np.ndarray:
+    """(len(idx), ..., 6) road under the wheels for front-axle distances (len(idx), ...).
+
+    ``gridded`` (len(idx),) bool: which roads are in the bank (default: inspect them)."""
+    if gridded is None:
+        gridded = np.array([is_gridded(roads[i]) for i in idx], dtype=bool)
+    if gridded.all():
+        return bank.heights(idx, front_m, _TRACK_OF_WHEEL, vehicle)
+    out = np.empty((*front_m.shape, N_WHEELS))
+    if gridded.any():
+        rows = np.flatnonzero(gridded)
+        out[rows] = bank.heights(idx[rows], front_m[rows], _TRACK_OF_WHEEL, vehicle)
+    groups: dict[Any, list[int]] = defaultdict(list)
+    for r in np.flatnonzero(~gridded):
+        groups[roads[idx[r]]].append(int(r))
+    for road, rows in groups.items():
+        if isinstance(road, FlatRoad):
+            out[rows] = 0.0  # FlatRoad.heights_m is zero everywhere
+        else:
+            out[rows] = wheel_road_heights_m(road, vehicle, front_m[rows])
+    return out
+
+
+
+def preview_heights(bank: RoadBank, roads: list[Any], idx: np.ndarray,
+                    points_m: np.ndarray) -> np.ndarray:
+    """(len(idx), ..., 2P) left then right track heights at distances (len(idx), ..., P)."""
+    out = np.empty((*points_m.shape, 2))
+    gridded = np.array([is_gridded(roads[i]) for i in idx], dtype=bool)
+    if gridded.any():
+        rows = np.flatnonzero(gridded)
+        d = points_m[rows][..., None]
+        out[rows] = bank.heights(idx[rows], d, np.array([0, 1]))
+    groups: dict[Any, list[int]] = defaultdict(list)
+    for r in np.flatnonzero(~gridded):
+        groups[roads[idx[r]]].append(int(r))
+    for road, rows in groups.items():
+        out[rows] = road.heights_m(points_m[rows])
+    return np.concatenate([out[..., 0], out[..., 1]], axis=-1)
+
+
+def jet_signals(specs: list[Any], arms: list[np.ndarray | None], idx: np.ndarray,
+                t_s: np.ndarray, boom: Any, density_kg_m3: float) -> np.ndarray:
+    """(len(idx), m, 9) [F_jet, flow, δ, γ, α, β, w (3)] at control times t_s (len(idx), m).
+
+    ``arms[i]``: truck i's constant lever arms when its pose is held, else None.
+    """
+    n, m = t_s.shape
+    out = np.empty((n, m, 9))
+    flow_groups: dict[Any, list[int]] = defaultdict(list)
+    for r, i in enumerate(idx):
+        flow_groups[specs[i].flow].append(r)
+    scale = np.array([specs[i].flow_scale for i in idx])
+    for flow, rows in flow_groups.items():
+        out[rows, :, 1] = np.asarray(flow(t_s[rows]), dtype=float)
+    out[:, :, 1] *= scale[:, None]
+    out[:, :, 0] = jet_reaction_force_n(out[:, :, 1], boom.outlet_area_m2, density_kg_m3)
+    held = np.array([arms[i] is not None for i in idx], dtype=bool)
+    if held.any():
+        rows = np.flatnonzero(held)
+        sched = [specs[idx[r]].pose for r in rows]
+        out[rows, :, 2:6] = np.array([[p.luffing.value_rad, p.rotation.value_rad,
+                                       p.jet_elevation.value_rad, p.jet_azimuth.value_rad]
+                                      for p in sched])[:, None, :]
+        out[rows, :, 6:9] = np.array([arms[idx[r]] for r in rows])[:, None, :]
+    pose_groups: dict[Any, list[int]] = defaultdict(list)
+    for r in np.flatnonzero(~held):
+        pose_groups[specs[idx[r]].pose].append(int(r))
+    for sched, rows in pose_groups.items():
+        pose = sched(t_s[rows])
+        for j, angle in enumerate((pose.luffing_rad, pose.rotation_rad,
+                                   pose.jet_elevation_rad, pose.jet_azimuth_rad)):
+            out[rows, :, 2 + j] = angle
+        p = out[rows, :, 2:6]
+        out[rows, :, 6:9] = jet_lever_arms(boom, BoomPose(p[..., 0], p[..., 1], p[..., 2],
+                                                          p[..., 3]))
+    out[:, :, 6:9] *= out[:, :, 0:1]
+    return out

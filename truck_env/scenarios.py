@@ -1,0 +1,375 @@
+"""Named driving-and-spraying scenarios and domain randomisation.
+
+A :class:`Scenario` is a frozen description (road kind and parameters, speed, flow profile,
+boom/monitor pose schedule, duration). :func:`sample_episode` turns it, with the env's seeded
+generator and an optional :class:`DomainRandomization`, into a concrete :class:`EpisodeSpec`
+(the road object with its seed, the speed, the profiles, the mass scale). Everything random is
+drawn from that one generator, in a fixed documented order, so a seed fixes the episode.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+import numpy as np
+
+from .params import TruckParams, _check_range
+from .profiles import (
+    ConstantFlow,
+    FlowProfile,
+    HoldAngle,
+    PoseSchedule,
+    RandomFlow,
+    SinusoidalFlow,
+    StepFlow,
+    SweepAngle,
+)
+from .roads import ISO8608_GD_N0_M3, ROAD_KINDS, make_road
+
+RANDOM_ROAD_KINDS = ("white_noise", "iso8608")
+"""Road kinds generated from a seed; the env sets their ``seed`` and ``length_m``."""
+KMH_PER_M_S = 3.6
+ROAD_MARGIN_M = 5.0
+"""Random roads are generated this far beyond the last distance an episode can reach [m]."""
+SEED_HIGH = 2**63 - 1
+"""Road and noise seeds are drawn uniformly in [0, SEED_HIGH)."""
+
+PAPER_ROAD_CLASS = "A"
+"""Roughness of the ``paper_random`` white-noise road (our choice; the paper gives no
+amplitude): ISO 8608 class A, Gd(n0) = 16e-6 m³, rms elevation ≈ 4.8 mm. With it the passive
+truck's rms heave over the paper's 10 s run at 10 km/h with the 0–120 L/s sinusoidal jet is
+≈ 2.6 mm, Table 2's 2.64 mm (mean over seeds; checked in tests/test_env_scenarios.py)."""
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One driving-and-spraying situation.
+
+    ``road_kwargs`` are passed to :func:`truck_env.roads.make_road`; for the random kinds
+    (:data:`RANDOM_ROAD_KINDS`) the env adds ``seed`` and ``length_m``. ``pose=None`` holds
+    the nominal pose of ``TruckParams.boom``. The front axle starts at ``start_distance_m``.
+    """
+
+    name: str
+    road_kind: str = "flat"
+    road_kwargs: tuple[tuple[str, Any], ...] = ()
+    speed_kmh: float = 10.0
+    flow: FlowProfile = field(default_factory=lambda: ConstantFlow(0.0))
+    pose: PoseSchedule | None = None
+    duration_s: float = 10.0
+    start_distance_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        if self.road_kind not in ROAD_KINDS:
+            raise ValueError(f"{owner}.road_kind = {self.road_kind!r}; allowed: "
+                             f"{tuple(ROAD_KINDS)}")
+        object.__setattr__(self, "road_kwargs", tuple(sorted(dict(self.road_kwargs).items())))
+        if self.is_random_road:
+            taken = sorted({"seed", "length_m"} & set(self.road_kwargs_dict))
+            if taken:
+                raise ValueError(f"{owner}.road_kwargs must not set {taken}: the env draws "
+                                 "the seed and sizes the road")
+        make_road(self.road_kind, **self.road_kwargs_dict)  # validates the road arguments
+        _check_range(owner, "speed_kmh", self.speed_kmh, 0.0, 120.0)
+        _check_range(owner, "duration_s", self.duration_s, 0.0, 3600.0, lo_open=True)
+        _check_range(owner, "start_distance_m", self.start_distance_m, -1e5, 1e5)
+        if not isinstance(self.flow, ConstantFlow | SinusoidalFlow | StepFlow | RandomFlow):
+            raise TypeError(f"{owner}.flow must be a truck_env.profiles flow profile, got "
+                            f"{type(self.flow).__name__}")
+        if self.pose is not None and not isinstance(self.pose, PoseSchedule):
+            raise TypeError(f"{owner}.pose must be a PoseSchedule or None, got "
+                            f"{type(self.pose).__name__}")
+
+    @property
+    def road_kwargs_dict(self) -> dict[str, Any]:
+        return dict(self.road_kwargs)
+
+    @property
+    def is_random_road(self) -> bool:
+        return self.road_kind in RANDOM_ROAD_KINDS
+
+    @property
+    def speed_m_s(self) -> float:
+        return self.speed_kmh / KMH_PER_M_S
+
+    def with_changes(self, **changes: Any) -> Scenario:
+        """Copy with fields replaced (validated again); unknown names raise."""
+        _reject_unknown(f"Scenario {self.name!r}", changes, [f.name for f in fields(self)])
+        return replace(self, **changes)
+
+
+def _reject_unknown(owner: str, given: Mapping[str, Any], allowed: Any) -> None:
+    unknown = sorted(set(given) - set(allowed))
+    if unknown:
+        raise TypeError(f"{owner}: unknown argument(s) {unknown}; allowed: {sorted(allowed)}")
+
+
+def _paper_flow(max_flow_lps: float = 120.0, period_s: float = 4.0) -> SinusoidalFlow:
+    """Fig. 5a: sinusoidal flow between 0 and the maximum (L/s, errata 13)."""
+    return SinusoidalFlow(max_flow_lps=max_flow_lps, period_s=period_s)
+
+
+def paper_random(speed_kmh: float = 10.0, road_class: str = PAPER_ROAD_CLASS,
+                 max_flow_lps: float = 120.0, flow_period_s: float = 4.0,
+                 duration_s: float = 10.0) -> Scenario:
+    """Table 2: white-noise road (Fig. 4, roads.WhiteNoiseRoad of ISO class ``road_class``)
+    at 10 km/h, sinusoidal spray 0–120 L/s (period 4 s), 10 s."""
+    return Scenario("paper_random", "white_noise", (("roughness_class", road_class),),
+                    speed_kmh,
+                    _paper_flow(max_flow_lps, flow_period_s), None, duration_s)
+
+
+def paper_sine(speed_kmh: float = 10.0, amplitude_m: float = 0.02, wavelength_m: float = 5.0,
+               phase_rad: float = 0.5 * math.pi, max_flow_lps: float = 120.0,
+               flow_period_s: float = 4.0, duration_s: float = 10.0) -> Scenario:
+    """Table 3: sinusoidal road (Fig. 7). The paper gives no amplitude or wavelength: 20 mm,
+    5 m (0.56 Hz at 10 km/h) and the right track a quarter period ahead (roads.SineRoad)."""
+    kw = (("amplitude_m", amplitude_m), ("wavelength_m", wavelength_m),
+          ("phase_rad", phase_rad))
+    return Scenario("paper_sine", "sine", kw, speed_kmh,
+                    _paper_flow(max_flow_lps, flow_period_s), None, duration_s)
+
+
+def _bump(name: str, side: str, speed_kmh: float, height_m: float, length_m: float,
+          start_m: float, max_flow_lps: float, flow_period_s: float,
+          duration_s: float) -> Scenario:
+    kw = (("height_m", height_m), ("length_m", length_m), ("start_m", start_m),
+          ("side", side))
+    return Scenario(name, "bump", kw, speed_kmh, _paper_flow(max_flow_lps, flow_period_s),
+                    None, duration_s)
+
+
+def bump_one_side(speed_kmh: float = 3.2, height_m: float = 0.05, length_m: float = 0.5,
+                  start_m: float = 1.0, max_flow_lps: float = 60.0, flow_period_s: float = 4.0,
+                  duration_s: float = 10.0) -> Scenario:
+    """Table 5, one side: triangular obstacle (Fig. 12) under the left wheels at 3.2 km/h while
+    spraying. Obstacle size (roads.TriangleBump: 50 mm × 0.5 m) and the spray, the paper's
+    sinusoidal flow at half its maximum (0–60 L/s: at 120 L/s the passive truck's front-left
+    strut would rest on its stop), are our assumptions; the varying jet also excites roll in
+    the two-sided case, as the test's real truck was. The obstacle starts 1 m ahead so that
+    the rear axle is over it by t ≈ 8.8 s."""
+    return _bump("bump_one_side", "left", speed_kmh, height_m, length_m, start_m,
+                 max_flow_lps, flow_period_s, duration_s)
+
+
+def bump_two_sides(speed_kmh: float = 3.2, height_m: float = 0.05, length_m: float = 0.5,
+                   start_m: float = 1.0, max_flow_lps: float = 60.0, flow_period_s: float = 4.0,
+                   duration_s: float = 10.0) -> Scenario:
+    """Table 5, two sides: the same obstacle under both tracks, the same spray."""
+    return _bump("bump_two_sides", "both", speed_kmh, height_m, length_m, start_m,
+                 max_flow_lps, flow_period_s, duration_s)
+
+
+def iso8608(road_class: str = "C", speed_kmh: float = 10.0, max_flow_lps: float = 120.0,
+            flow_period_s: float = 4.0, duration_s: float = 10.0) -> Scenario:
+    """ISO 8608 random road of a class A–H (roads.ISO8608Road) at a chosen speed, paper spray."""
+    if road_class not in ISO8608_GD_N0_M3:
+        raise ValueError(f"iso8608: road_class = {road_class!r}; allowed: "
+                         f"{tuple(ISO8608_GD_N0_M3)}")
+    return Scenario("iso8608", "iso8608", (("roughness_class", road_class),), speed_kmh,
+                    _paper_flow(max_flow_lps, flow_period_s), None, duration_s)
+
+
+def monitor_sweep(speed_kmh: float = 5.0, flow_lps: float = 60.0, amplitude_deg: float = 90.0,
+                  period_s: float = 8.0, luffing_deg: float = 85.0,
+                  jet_elevation_deg: float = 20.0, jet_azimuth_deg: float = 45.0,
+                  duration_s: float = 10.0) -> Scenario:
+    """Boom slew sweep ±amplitude around forward while spraying, flat road: the jet's pitch
+    and roll moments swing with the boom (a disturbance the paper holds fixed). 60 L/s: at
+    120 L/s the nominal pose alone puts the passive front-left strut at its stop (0.101 m)."""
+    pose = PoseSchedule(HoldAngle(math.radians(luffing_deg)),
+                        SweepAngle(0.0, math.radians(amplitude_deg), period_s),
+                        HoldAngle(math.radians(jet_elevation_deg)),
+                        HoldAngle(math.radians(jet_azimuth_deg)))
+    return Scenario("monitor_sweep", "flat", (), speed_kmh, ConstantFlow(flow_lps), pose,
+                    duration_s)
+
+
+def flat_jet(speed_kmh: float = 10.0, flow_lps: float = 60.0,
+             duration_s: float = 10.0) -> Scenario:
+    """Flat road, constant 60 L/s jet at the nominal pose: a clean case for tests (at a
+    constant 120 L/s the passive truck would rest against its front-left bump stop)."""
+    return Scenario("flat_jet", "flat", (), speed_kmh, ConstantFlow(flow_lps), None, duration_s)
+
+
+SCENARIOS: dict[str, Callable[..., Scenario]] = {
+    "paper_random": paper_random,
+    "paper_sine": paper_sine,
+    "bump_one_side": bump_one_side,
+    "bump_two_sides": bump_two_sides,
+    "iso8608": iso8608,
+    "monitor_sweep": monitor_sweep,
+    "flat_jet": flat_jet,
+}
+DEFAULT_SCENARIO = "paper_random"
+
+
+def make_scenario(scenario: str | Scenario, **kwargs: Any) -> Scenario:
+    """A scenario by name (with its factory's keyword arguments) or a Scenario as is."""
+    if isinstance(scenario, Scenario):
+        if kwargs:
+            return scenario.with_changes(**kwargs)
+        return scenario
+    if scenario not in SCENARIOS:
+        raise ValueError(f"unknown scenario {scenario!r}; allowed: {tuple(SCENARIOS)}")
+    factory = SCENARIOS[scenario]
+    allowed = factory.__code__.co_varnames[:factory.__code__.co_argcount]
+    _reject_unknown(f"scenario {scenario!r}", kwargs, allowed)
+    return factory(**kwargs)
+
+
+# ---------------------------------------------------------------------- domain randomisation
+
+Range = tuple[float, float] | None
+
+
+def _check_interval(owner: str, name: str, value: Range, lo: float, hi: float) -> Range:
+    if value is None:
+        return None
+    try:
+        a, b = (float(v) for v in value)
+    except (TypeError, ValueError) as exc:
+        raise TypeError(f"{owner}.{name} must be None or a (low, high) pair") from exc
+    _check_range(owner, f"{name}[0]", a, lo, hi)
+    _check_range(owner, f"{name}[1]", b, a, hi)
+    return (a, b)
+
+
+@dataclass(frozen=True)
+class DomainRandomization:
+    """Ranges drawn uniformly at every reset; ``None`` keeps the scenario's value.
+
+    Draw order (fixed, so a seed fixes the episode): speed, road class, road seed (drawn for
+    every random road unless ``road_seed`` is given), max flow, luffing, rotation, jet
+    elevation, jet azimuth, sprung-mass scale, noise seed.
+    """
+
+    speed_kmh: Range = (3.0, 20.0)
+    road_classes: tuple[str, ...] | None = ("A", "B", "C")
+    """ISO 8608 classes drawn uniformly; the road becomes ``road_kind`` of that class."""
+    road_kind: str = "iso8608"
+    """Random road used with ``road_classes``: "iso8608" or "white_noise"."""
+    max_flow_lps: Range = (0.0, 120.0)
+    """The scenario's flow profile is scaled to this maximum [L/s] (profiles are linear in it)."""
+    luffing_deg: Range = (60.0, 85.0)
+    rotation_deg: Range = (-90.0, 90.0)
+    jet_elevation_deg: Range = (0.0, 45.0)
+    jet_azimuth_deg: Range = (-90.0, 90.0)
+    sprung_mass_scale: Range = (0.9, 1.1)
+    """Chassis and boom masses and the body inertias scaled together (e.g. payload, tank)."""
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        for name, lo, hi in (("speed_kmh", 0.0, 120.0), ("max_flow_lps", 0.0, 500.0),
+                             ("luffing_deg", 0.0, 90.0), ("rotation_deg", -180.0, 180.0),
+                             ("jet_elevation_deg", -90.0, 90.0),
+                             ("jet_azimuth_deg", -180.0, 180.0),
+                             ("sprung_mass_scale", 0.5, 2.0)):
+            object.__setattr__(self, name, _check_interval(owner, name, getattr(self, name),
+                                                           lo, hi))
+        if self.road_classes is not None:
+            classes = tuple(self.road_classes)
+            bad = [c for c in classes if c not in ISO8608_GD_N0_M3]
+            if bad or not classes:
+                raise ValueError(f"{owner}.road_classes = {self.road_classes!r}; allowed: a "
+                                 f"non-empty tuple of {tuple(ISO8608_GD_N0_M3)}")
+            object.__setattr__(self, "road_classes", classes)
+        if self.road_kind not in RANDOM_ROAD_KINDS:
+            raise ValueError(f"{owner}.road_kind = {self.road_kind!r}; allowed: "
+                             f"{RANDOM_ROAD_KINDS}")
+
+    @classmethod
+    def from_any(cls, value: DomainRandomization | Mapping[str, Any] | None
+                 ) -> DomainRandomization | None:
+        """Accept an instance, a dict of its fields (unknown keys raise) or None."""
+        if value is None or isinstance(value, cls):
+            return value
+        if isinstance(value, Mapping):
+            _reject_unknown(cls.__name__, value, [f.name for f in fields(cls)])
+            return cls(**value)
+        raise TypeError(f"randomization must be a DomainRandomization, a dict or None, got "
+                        f"{type(value).__name__}")
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """Everything one truck's episode needs, concrete (no randomness left)."""
+
+    scenario: str
+    road: Any
+    road_seed: int | None
+    speed_m_s: float
+    start_distance_m: float
+    flow: FlowProfile
+    flow_scale: float
+    """The flow is ``flow_scale · flow(t)`` [L/s]."""
+    pose: PoseSchedule
+    duration_s: float
+    sprung_mass_scale: float
+    noise_seed: int
+
+
+def _max_flow(flow: FlowProfile) -> float:
+    return float(flow.flow_lps if isinstance(flow, ConstantFlow) else flow.max_flow_lps)
+
+
+def sample_episode(scenario: Scenario, params: TruckParams, rng: np.random.Generator,
+                   randomization: DomainRandomization | None = None,
+                   road_seed: int | None = None, lookahead_m: float = 0.0) -> EpisodeSpec:
+    """Draw one episode from ``rng`` (order in :class:`DomainRandomization`)."""
+    dr = randomization
+    speed_kmh = scenario.speed_kmh
+    road_kind, road_kwargs = scenario.road_kind, scenario.road_kwargs_dict
+    if dr is not None and dr.speed_kmh is not None:
+        speed_kmh = float(rng.uniform(*dr.speed_kmh))
+    if dr is not None and dr.road_classes is not None:
+        road_kind = dr.road_kind
+        road_kwargs = {"roughness_class": dr.road_classes[int(rng.integers(len(
+            dr.road_classes)))]}
+    speed_m_s = speed_kmh / KMH_PER_M_S
+    seed = None
+    if road_kind in RANDOM_ROAD_KINDS:
+        seed = int(rng.integers(SEED_HIGH)) if road_seed is None else int(road_seed)
+        reach = scenario.start_distance_m + speed_m_s * scenario.duration_s + lookahead_m
+        road_kwargs = {**road_kwargs, "seed": seed,
+                       "length_m": max(reach, 0.0) + ROAD_MARGIN_M}
+    road = make_road(road_kind, **road_kwargs)
+    flow, scale = scenario.flow, 1.0
+    if dr is not None and dr.max_flow_lps is not None:
+        target = float(rng.uniform(*dr.max_flow_lps))
+        base = _max_flow(flow)
+        if base > 0.0:
+            scale = target / base
+        else:
+            flow = ConstantFlow(target)
+    b = params.boom
+    pose = scenario.pose or PoseSchedule.hold(b.luffing_rad, b.rotation_rad,
+                                              b.jet_elevation_rad, b.jet_azimuth_rad)
+    angles = {}
+    for name in ("luffing", "rotation", "jet_elevation", "jet_azimuth"):
+        rng_deg = None if dr is None else getattr(dr, f"{name}_deg")
+        if rng_deg is not None:
+            angles[name] = HoldAngle(math.radians(float(rng.uniform(*rng_deg))))
+    if angles:
+        pose = replace(pose, **angles)
+    mass_scale = 1.0
+    if dr is not None and dr.sprung_mass_scale is not None:
+        mass_scale = float(rng.uniform(*dr.sprung_mass_scale))
+    noise_seed = int(rng.integers(SEED_HIGH))
+    return EpisodeSpec(scenario.name, road, seed, speed_m_s, scenario.start_distance_m, flow,
+                       scale, pose, scenario.duration_s, mass_scale, noise_seed)
+
+
+def scaled_params(params: TruckParams, sprung_mass_scale: float) -> TruckParams:
+    """Params with chassis and boom masses and the body inertias scaled by one factor."""
+    if sprung_mass_scale == 1.0:
+        return params
+    v, s = params.vehicle, sprung_mass_scale
+    vehicle = replace(v, chassis_mass_kg=v.chassis_mass_kg * s, boom_mass_kg=v.boom_mass_kg * s,
+                      pitch_inertia_kgm2=v.pitch_inertia_kgm2 * s,
+                      roll_inertia_kgm2=v.roll_inertia_kgm2 * s)
+    return params.with_changes(vehicle=vehicle)

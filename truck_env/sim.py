@@ -1,0 +1,507 @@
+"""Batched simulation core: N trucks stepped together with array operations, no Gymnasium.
+
+The single env is this core at N = 1; the vector env is this core at N = num_envs, so the two
+give the same trajectories by construction. The core composes the physics modules and holds
+no physics of its own:
+
+* plant + actuator lag + sensors + tyre loads + reward features + limit margins: ONE fused
+  matrix product per control step (:mod:`truck_env.fused`), or one per plant step when a base
+  controller runs at the plant rate (Contract 2); from ``LEAN_MIN_ENVS`` trucks on, the product
+  keeps only the state and linear-measurement columns and :mod:`truck_env.lean` fills in the
+  rest with array operations (fewer flops at large N);
+* road heights under the wheels (:mod:`truck_env.roads`) on the plant-step grid, the flow and
+  pose profiles and the jet's generalised force (:mod:`truck_env.spray`) on the control-step
+  grid, precomputed for all trucks together (:mod:`truck_env.refill`) in chunks of
+  ``chunk_steps`` control steps (default :func:`auto_chunk_steps`). Memory, float64: the
+  chunk ``chunk_steps·N·(6n + 17)`` (+ 31 with noise, + 2P with preview), 48 · 4096 · 77 · 8 B
+  ≈ 121 MB at N = 4096, n = 10; the random roads' grids ``N·2·n_points``, ≈ 150 MB at
+  N = 4096 for ``paper_random`` (2,340 points per track);
+* reward terms and termination codes from the fused outputs.
+
+Time grid: control step k covers t ∈ [kT, (k+1)T); plant sub-step j samples the road at
+t = kT + j·dt; flow, pose and jet force are sampled at t = kT and held over the control step
+(zero-order hold at the control rate). Values reported after the step are at t = (k+1)T,
+including the measured flow, jet force and pose (the next step's held values); the road
+height reported with them is the sample held over the last plant step (the input the plant
+saw). A base controller sees, after each plant step, the held values, and at the end of the
+control step the new ones, exactly what the observation then reports.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .actuator import ActuatorParams
+from .fused import N_SIG, Layout, OutputSpec, PlantMaps, term_aggregator
+from .lean import LEAN_MIN_ENVS, LeanCompleter
+from .observation import ObservationConfig
+from .params import N_WHEELS, TruckParams, _check_range
+from .plant import N_JET, N_STATE
+from .profiles import HoldAngle
+from .refill import RoadBank, is_gridded, jet_signals, preview_heights, road_heights
+from .reward import REWARD_TERMS, RewardWeights
+from .roads import wheel_road_heights_m
+from .scenarios import EpisodeSpec, scaled_params
+from .sensors import (
+    I_ACTUATOR,
+    I_FLOW,
+    I_JET_FORCE,
+    I_POSE,
+    I_STROKE,
+    I_STROKE_RATE,
+    I_VERT_ACC,
+    MEAS_SCALE,
+    N_LINEAR,
+    N_MEAS,
+)
+from .spray import jet_lever_arms
+from .termination import TERMINATIONS, TerminationLimits
+
+__all__ = ["TERMINATIONS", "TerminationLimits", "TruckSim", "plant_steps_per_control"]
+
+
+def plant_steps_per_control(control_dt_s: float, plant_dt_s: float) -> int:
+    """n = control_dt / plant_dt, which must be a whole number (else ValueError)."""
+    _check_range("env", "control_dt_s", control_dt_s, 0.0, 1.0, lo_open=True)
+    n = round(control_dt_s / plant_dt_s)
+    if n < 1 or not math.isclose(n * plant_dt_s, control_dt_s, rel_tol=1e-9, abs_tol=1e-15):
+        raise ValueError(f"control_dt_s = {control_dt_s!r} is not a whole number of plant steps "
+                         f"(plant_dt_s = {plant_dt_s!r}); allowed: k·plant_dt_s, k >= 1")
+    return n
+
+
+CHUNK_BUDGET = 200_000
+"""Truck-steps of inputs precomputed per refill with the automatic chunk size."""
+
+
+def auto_chunk_steps(n_envs: int) -> int:
+    """Chunk length [control steps]: CHUNK_BUDGET / N within [10, 200], so that refills are
+    rare at small N and the buffers stay ~120 MB at N = 4096."""
+    return max(10, min(200, CHUNK_BUDGET // max(n_envs, 1)))
+
+
+class TruckSim:
+    """N trucks, one episode spec each, advanced one control step at a time.
+
+    After :meth:`reset_trucks` or :meth:`step`, ``out`` (N, ·) holds the fused outputs (a
+    fresh array every step, never written afterwards), ``obs`` the observations, ``terms``
+    the reward terms and reward, ``code`` the termination codes.
+    """
+
+    def __init__(self, params: TruckParams, n_envs: int, control_dt_s: float,
+                 actuator: ActuatorParams, reward: RewardWeights, limits: TerminationLimits,
+                 obs_config: ObservationConfig, controller: Any = None,
+                 per_truck_plant: bool = False, chunk_steps: int | None = None,
+                 max_episode_steps: int | None = None, lean: bool | None = None) -> None:
+        self.params, self.n = params, int(n_envs)
+        self.dt = params.sim.plant_dt_s
+        self.n_sub = plant_steps_per_control(control_dt_s, self.dt)
+        self.control_dt = self.n_sub * self.dt
+        self.actuator, self.limits, self.obs_config = actuator, limits, obs_config
+        self.controller = controller
+        self.max_episode_steps = max_episode_steps
+        if chunk_steps is None:
+            chunk_steps = auto_chunk_steps(self.n)
+        if isinstance(chunk_steps, bool) or not isinstance(chunk_steps, int) or chunk_steps < 1:
+            raise ValueError(f"chunk_steps = {chunk_steps!r} must be an int >= 1 or None")
+        self.k_chunk = chunk_steps
+        self.lim = actuator.force_limit_n
+        self.spec = OutputSpec(self.lim, params.vehicle.stroke_limit_m, reward, limits)
+        self.nominal = self._build(params)
+        n, s = self.n, self.nominal.n_states
+        self.s = s
+        self.lay_c, self.lay_p, self.lay_r = (Layout(s, self.n_sub, with_now=True),
+                                              Layout(s, 1, True), Layout(s, 1))
+        self.agg = term_aggregator(reward)
+        self._enabled = np.array([c in limits.enabled for c in TERMINATIONS[1:]])
+        self.per_truck = False
+        self.lean = self.n >= LEAN_MIN_ENVS if lean is None else bool(lean)
+        self.lagged = actuator.has_lag
+        self.completer = LeanCompleter(self.lay_c, self.spec,
+                                       np.asarray(params.vehicle.tyre_stiffness_n_per_m))
+        self._w_ctrl, self._w_plant = self._narrow(self.nominal)
+        self.static_tyre = np.repeat(self._static(self.nominal)[None], n, axis=0)
+        if per_truck_plant:
+            self._make_per_truck()
+        # chunked, precomputed inputs, slot-major (one slab per step):
+        # [w(k) | road (n samples) | sig(k) | 1 | sig(k+1) | 1], sig = jet, flow, pose
+        k = self.k_chunk
+        self.ext_buf = np.zeros((k, n, self.lay_c.n_in - self.lay_c.ext.start))
+        self._col_now = N_JET + N_WHEELS * self.n_sub
+        self.ext_buf[..., self._col_now + N_SIG] = 1.0
+        self.ext_buf[..., -1] = 1.0
+        n_prev = obs_config.n_preview
+        self.prev_buf = np.zeros((k, n, 2 * n_prev)) if n_prev else None
+        self.noise_std = (None if obs_config.noise_std is None
+                          else np.asarray(obs_config.noise_std))
+        self.noise_buf = np.zeros((k, n, N_MEAS)) if self.noise_std is not None else None
+        self.p = 0  # slot of the step about to run, shared by all trucks
+        self.out = np.zeros((n, self.lay_c.n_out))
+        self.terms = np.zeros((n, len(REWARD_TERMS) + 1))
+        self.code = np.zeros(n, dtype=np.int64)
+        self.n_clipped = np.zeros(n, dtype=np.int64)
+        self.t = 0  # control steps since construction (shared clock)
+        self.k0 = np.zeros(n, dtype=np.int64)  # value of t at each truck's reset
+        self.n_steps = np.ones(n, dtype=np.int64)
+        self.specs: list[EpisodeSpec | None] = [None] * n
+        self.noise_rngs: list[np.random.Generator | None] = [None] * n
+        self._arms: list[np.ndarray | None] = [None] * n
+        self.bank = RoadBank(n)
+        self._gridded = np.zeros(n, dtype=bool)
+        self.start_m = np.zeros(n)
+        self.speed = np.zeros(n)
+        self.obs = np.zeros((n, obs_config.size), dtype=np.float32)
+        self._col_base = N_MEAS
+        self._col_prev = N_MEAS + (N_WHEELS if obs_config.include_base_force else 0)
+        # precomputed slices and views of the hot path
+        lay = self.lay_c
+        self._sl_meas, self._sl_feat, self._sl_margin = lay.meas, lay.feat, lay.margin
+        self._sl_tyre, self._sl_road, self._sl_base = lay.tyre, lay.road_last, lay.base
+        last = lay.road(self.n_sub - 1).start - lay.ext.start
+        self._sl_road_ext = slice(last, last + N_WHEELS)
+        self._any_code = False
+        self._any_clipped = False
+        self._make_views()
+
+    _VIEWS = ("_obs_meas", "_obs_base", "_obs_prev")
+
+    def _make_views(self) -> None:
+        """Views of the observation buffer the hot path writes into (rebuilt after pickling,
+        which would turn views into copies)."""
+        self._obs_meas = self.obs[:, :N_MEAS]
+        self._obs_base = (self.obs[:, N_MEAS:N_MEAS + N_WHEELS]
+                          if self.obs_config.include_base_force else None)
+        self._obs_prev = self.obs[:, self._col_prev:] if self.obs_config.n_preview else None
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._make_views()
+
+    def _build(self, params: TruckParams) -> PlantMaps:
+        return PlantMaps.build(params, self.n_sub, self.actuator.lag_s, self.spec)
+
+    def _narrow(self, maps: PlantMaps) -> tuple[np.ndarray, np.ndarray]:
+        """The maps the hot path multiplies by: all columns, or [x⁺ | linear meas] (lean)."""
+        if not self.lean:
+            return maps.w_control, maps.w_plant
+        width = self.s + N_LINEAR
+        return (np.ascontiguousarray(maps.w_control[:, :width]),
+                np.ascontiguousarray(maps.w_plant[:, :width]))
+
+    def _static(self, maps: PlantMaps) -> np.ndarray:
+        """Static tyre loads [N]: the constant row of the tyre columns."""
+        return maps.w_control[-1, self.lay_c.tyre]
+
+    def _make_per_truck(self) -> None:
+        """Mass randomisation: from now on every truck has its own matrices."""
+        if not self.per_truck:
+            self._w_ctrl = np.repeat(self._w_ctrl[None], self.n, axis=0)
+            self._w_plant = np.repeat(self._w_plant[None], self.n, axis=0)
+            self.per_truck = True
+
+    # ------------------------------------------------------------------------------ resets
+
+    def reset_trucks(self, idx: np.ndarray, specs: list[EpisodeSpec]) -> None:
+        """Start new episodes for trucks ``idx`` (a loop over the resetting trucks only), at
+        rest in the static equilibrium for the road under the wheels and the initial jet."""
+        idx = np.asarray(idx, dtype=np.intp)
+        if any(sp.sprung_mass_scale != 1.0 for sp in specs):
+            self._make_per_truck()
+        out = self.out.copy()  # the previous outputs may still be referenced by an info
+        lay = self.lay_r
+        for i, spec in zip(idx, specs, strict=True):
+            self.specs[i] = spec
+            self.k0[i] = self.t
+            self.n_steps[i] = max(1, math.floor(spec.duration_s / self.control_dt + 1e-9))
+            maps = self.nominal
+            if self.per_truck:
+                if spec.sprung_mass_scale != 1.0:
+                    maps = self._build(scaled_params(self.params, spec.sprung_mass_scale))
+                self._w_ctrl[i], self._w_plant[i] = self._narrow(maps)
+                self.static_tyre[i] = self._static(maps)
+            road0 = wheel_road_heights_m(spec.road, self.params.vehicle,
+                                         np.array([spec.start_distance_m]))
+            sched = spec.pose
+            held = all(isinstance(a, HoldAngle) for a in (
+                sched.luffing, sched.rotation, sched.jet_elevation, sched.jet_azimuth))
+            self._arms[i] = jet_lever_arms(self.params.boom, sched(np.zeros(()))) if held \
+                else None
+            self._gridded[i] = is_gridded(spec.road)
+            if self._gridded[i]:
+                self.bank.set(i, spec.road)
+            self.start_m[i], self.speed[i] = spec.start_distance_m, spec.speed_m_s
+            sig0 = self._signals(np.array([i]), np.zeros((1, 1)))[0]
+            row = np.zeros((1, lay.n_in))
+            row[:, :self.s] = maps.initial_state(road0, sig0[:, N_SIG:])
+            row[:, lay.ext] = np.hstack([sig0[:, N_SIG:], road0, sig0[:, :N_SIG], [[1.0]]])
+            out[i] = (row @ maps.w_reset)[0]
+            rng = np.random.default_rng(spec.noise_seed) if self.noise_std is not None else None
+            self.noise_rngs[i] = rng
+            obs_noise = None if rng is None else rng.standard_normal(N_MEAS) * self.noise_std
+            prev = None if self.prev_buf is None else self._preview(np.array([i]),
+                                                                    np.zeros((1, 1)))[0, 0]
+            self._observe_one(i, out[i], obs_noise, prev)
+        self._fill_many(idx, self.p, np.zeros(len(idx), dtype=np.int64))
+        self.out = out
+        self.terms[idx] = 0.0
+        self.code[idx] = 0
+        self._any_code = bool(self.code.any())
+        self.n_clipped[idx] = 0
+        if self.controller is not None:
+            mask = np.zeros(self.n, dtype=bool)
+            mask[idx] = True
+            self.controller.reset(mask=mask)
+
+    def _observe_one(self, i: int, out_row: np.ndarray, noise: np.ndarray | None,
+                     prev: np.ndarray | None) -> None:
+        m = out_row[self.lay_c.meas]
+        self.obs[i, :N_MEAS] = (m if noise is None else m + noise) / MEAS_SCALE
+        if self.obs_config.include_base_force:
+            self.obs[i, self._col_base:self._col_base + N_WHEELS] = 0.0
+        if prev is not None:
+            self.obs[i, self._col_prev:] = prev / self.obs_config.preview_scale_m
+
+    def _signals(self, idx: np.ndarray, t_s: np.ndarray) -> np.ndarray:
+        """(len(idx), m, 9) [F_jet, flow, δ, γ, α, β, w (3)] at control times t_s."""
+        return jet_signals(self.specs, self._arms, idx, t_s, self.params.boom,
+                           self.params.water.density_kg_m3)
+
+    def _preview(self, idx: np.ndarray, t_s: np.ndarray) -> np.ndarray:
+        """(len(idx), m, 2P) road heights ahead of the front axle at t_s: left P, right P."""
+        d = np.asarray(self.obs_config.preview_distances_m)
+        s = self.start_m[idx, None] + self.speed[idx, None] * t_s
+        return preview_heights(self.bank, [sp.road if sp is not None else None
+                                           for sp in self.specs], idx, s[..., None] + d)
+
+    def _fill_many(self, idx: np.ndarray, slot0: int, k_start: np.ndarray) -> None:
+        """Precompute trucks' inputs for steps k_start, k_start+1, … into slots slot0 … K−1
+        (all trucks together: see :mod:`truck_env.refill`)."""
+        m = self.k_chunk - slot0
+        if m <= 0 or len(idx) == 0:
+            return
+        ks = np.minimum(k_start[:, None] + np.arange(m), self.n_steps[idx, None] - 1)
+        t_ctrl = ks * self.control_dt  # past an episode's end: clamped, never used
+        # signals at the start (k) and the end (k+1) of each step
+        ks_sig = np.minimum(k_start[:, None] + np.arange(m + 1), self.n_steps[idx, None])
+        t_plant = t_ctrl[..., None] + self.dt * np.arange(self.n_sub)
+        s = self.start_m[idx, None, None] + self.speed[idx, None, None] * t_plant
+        roads = [sp.road if sp is not None else None for sp in self.specs]
+        road = road_heights(self.bank, roads, idx, self.params.vehicle, s,
+                            self._gridded[idx])  # (I, m, n, 6)
+        sig_all = self._signals(idx, ks_sig * self.control_dt)  # (I, m + 1, 9)
+        sig, sig_next = sig_all[:, :m], sig_all[:, 1:]
+        everyone = len(idx) == self.n and bool((idx == np.arange(self.n)).all())  # a slice
+        cols = slice(None) if everyone else idx
+        ext = self.ext_buf[slot0:]
+        ext[:, cols, :N_JET] = sig[..., N_SIG:].transpose(1, 0, 2)
+        ext[:, cols, N_JET:N_JET + N_WHEELS * self.n_sub] = road.reshape(
+            len(idx), m, -1).transpose(1, 0, 2)
+        now = self._col_now
+        ext[:, cols, now:now + N_SIG] = sig[..., :N_SIG].transpose(1, 0, 2)
+        ext[:, cols, -1 - N_SIG:-1] = sig_next[..., :N_SIG].transpose(1, 0, 2)
+        if self.prev_buf is not None:
+            self.prev_buf[slot0:, idx] = self._preview(idx, t_ctrl + self.control_dt
+                                                       ).transpose(1, 0, 2)
+        if self.noise_buf is not None:
+            for i in idx:
+                rng = self.noise_rngs[i]
+                assert rng is not None
+                self.noise_buf[slot0:, i] = rng.standard_normal((m, N_MEAS)) * self.noise_std
+
+    # -------------------------------------------------------------------------------- step
+
+    def step(self, action: np.ndarray, clipped: bool = True) -> None:
+        """Advance every truck one control step. ``action`` (N, 6) must be finite (the
+        caller checks); ``clipped=False`` promises it is already inside [-1, 1].
+
+        Hot path: one fused product and a handful of array operations, whatever N; Python
+        loops over trucks only in refills of noise and in resets.
+        """
+        if self.p == self.k_chunk:
+            self._fill_many(np.arange(self.n), 0, self.k)
+            self.p = 0
+        p = self.p
+        a = action
+        if clipped:
+            np.sum(np.abs(a) > 1.0, axis=1, out=self.n_clipped)
+            a = np.clip(a, -1.0, 1.0)
+        elif self._any_clipped:
+            self.n_clipped[:] = 0
+        self._any_clipped = clipped
+        ext = self.ext_buf[p]
+        if self.controller is None:
+            inp = np.concatenate((self.out[:, :self.s], a, ext), axis=1)
+            out = inp @ self._w_ctrl if not self.per_truck else self._apply(inp, self._w_ctrl)
+            if self.lean:
+                applied = out[:, N_STATE:N_STATE + N_WHEELS] if self.lagged else a * self.lim
+                out = self.completer.complete(out, applied, ext[:, -1 - N_SIG:-1],
+                                              ext[:, self._sl_road_ext], None,
+                                              self.static_tyre)
+        else:
+            out = self._substeps(a, ext)
+        self.out = out
+        feat = out[:, self._sl_feat]
+        np.matmul(feat * feat, self.agg, out=self.terms)
+        if out[:, self._sl_margin].max() >= 0.0:
+            self._codes(out[:, self._sl_margin])
+            self._any_code = True
+        elif self._any_code:
+            self.code[:] = 0
+            self._any_code = False
+        self.t += 1
+        self.p = p + 1
+        meas = out[:, self._sl_meas]
+        if self.noise_buf is not None:
+            meas = meas + self.noise_buf[p]
+        np.divide(meas, MEAS_SCALE, out=self._obs_meas)
+        if self._obs_base is not None:
+            np.divide(out[:, self._sl_base], self.lim, out=self._obs_base)
+        if self.prev_buf is not None:
+            np.divide(self.prev_buf[p], self.obs_config.preview_scale_m, out=self._obs_prev)
+
+    def _substeps(self, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
+        """n plant steps with the base controller called at each (Contract 2)."""
+        s, lim = self.s, self.lim
+        residual = (self.actuator.residual_scale * lim) * a
+        w = ext[:, :N_JET]
+        # [sig | 1] measured at the end of each plant step: the start value, held over the
+        # control step, then the next value at its end (what the observation reports)
+        tail_now = ext[:, self._col_now:self._col_now + N_SIG + 1]
+        tail_next = ext[:, -1 - N_SIG:]
+        out = self.out
+        meas = out[:, self._sl_meas]
+        last = self.n_sub - 1
+        for j in range(self.n_sub):
+            tail = tail_next if j == last else tail_now
+            sig = tail[:, :N_SIG]
+            base = self.controller.compute(meas)
+            u = np.add(base, residual)
+            np.minimum(u, lim, out=u)
+            np.maximum(u, -lim, out=u)
+            road = ext[:, N_JET + N_WHEELS * j:N_JET + N_WHEELS * (j + 1)]
+            inp = np.concatenate((out[:, :s], u, base, w, road, tail), axis=1)
+            out = self._apply(inp, self._w_plant)
+            if self.lean:
+                applied = out[:, N_STATE:N_STATE + N_WHEELS] if self.lagged else u
+                meas = np.concatenate((out[:, s:], applied, sig), axis=1)
+            else:
+                meas = out[:, self._sl_meas]
+        if self.lean:
+            out = self.completer.complete(out, applied, sig, road, base, self.static_tyre)
+        return out
+
+    def _apply(self, inp: np.ndarray, w: np.ndarray) -> np.ndarray:
+        if w.ndim == 2:
+            return inp @ w
+        return np.matmul(inp[:, None, :], w)[:, 0, :]
+
+    def _codes(self, margin: np.ndarray) -> None:
+        """Termination codes from the limit margins (called only if some margin >= 0)."""
+        w = N_WHEELS
+        stop = (margin[:, :2 * w] > 0.0).any(axis=1)
+        lift = (margin[:, 2 * w:3 * w] > 0.0).any(axis=1)
+        roll = ((margin[:, 3 * w:3 * w + 2] > 0.0).any(axis=1)
+                | (margin[:, 3 * w + 2:] >= 0.0).any(axis=1))
+        code = self.code
+        code[:] = 0
+        for c, hit in enumerate((stop, lift, roll), start=1):
+            if self._enabled[c - 1]:
+                code[hit] = c  # later = more severe: the most severe cause is reported
+
+    # ------------------------------------------------------------------------------ status
+
+    @property
+    def x(self) -> np.ndarray:
+        return self.out[:, :self.s]
+
+    @property
+    def meas(self) -> np.ndarray:
+        return self.out[:, self._sl_meas]
+
+    @property
+    def tyre(self) -> np.ndarray:
+        return self.out[:, self._sl_tyre]
+
+    @property
+    def road_last(self) -> np.ndarray:
+        return self.out[:, self._sl_road]
+
+    @property
+    def base(self) -> np.ndarray:
+        return self.out[:, self._sl_base]
+
+    @property
+    def k(self) -> np.ndarray:
+        """Control steps since each truck's reset."""
+        return self.t - self.k0
+
+    @property
+    def reward(self) -> np.ndarray:
+        return self.terms[:, -1]
+
+    @property
+    def terminated(self) -> np.ndarray:
+        return self.code > 0
+
+    @property
+    def truncated(self) -> np.ndarray:
+        k = self.k
+        trunc = k >= self.n_steps
+        if self.max_episode_steps is not None:
+            trunc |= k >= self.max_episode_steps
+        return trunc & (self.code == 0)
+
+    def front_distance_m(self, i: int) -> float:
+        spec = self.specs[i]
+        assert spec is not None
+        return spec.start_distance_m + spec.speed_m_s * float(self.t - self.k0[i]) * \
+            self.control_dt
+
+    # -------------------------------------------------------------------------------- info
+
+    def info_batch(self) -> dict[str, Any]:
+        """Contract 4 for every truck: arrays (N, ...) in SI units, all fresh copies."""
+        out = self.out
+        m = out[:, self._sl_meas]
+        terms = {name: self.terms[:, j].copy() for j, name in enumerate(REWARD_TERMS)}
+        return {
+            "time_s": self.k * self.control_dt,
+            "heave_m": m[:, 0].copy(), "pitch_rad": m[:, 1].copy(), "roll_rad": m[:, 2].copy(),
+            "heave_rate_m_s": m[:, 3].copy(), "pitch_rate_rad_s": m[:, 4].copy(),
+            "roll_rate_rad_s": m[:, 5].copy(), "vertical_acc_m_s2": m[:, I_VERT_ACC].copy(),
+            "actuator_force_n": m[:, I_ACTUATOR].copy(),
+            "base_force_n": out[:, self._sl_base].copy(), "stroke_m": m[:, I_STROKE].copy(),
+            "stroke_rate_m_s": m[:, I_STROKE_RATE].copy(),
+            "tyre_force_n": out[:, self._sl_tyre].copy(),
+            "road_height_m": out[:, self._sl_road].copy(),
+            "jet_force_n": m[:, I_JET_FORCE].copy(), "flow_lps": m[:, I_FLOW].copy(),
+            "pose_rad": m[:, I_POSE].copy(), "n_clipped": self.n_clipped.copy(),
+            "reward_terms": terms,
+            "termination": np.asarray(TERMINATIONS, dtype=object)[self.code],
+        }
+
+    def info_one(self, i: int = 0) -> dict[str, Any]:
+        """Contract 4 for truck i: Python floats and (6,)/(4,) arrays (fresh copies)."""
+        row = self.out[i]
+        m = row[self._sl_meas]
+        v = m.tolist()
+        t = self.terms[i].tolist()
+        return {
+            "time_s": (self.t - int(self.k0[i])) * self.control_dt,
+            "heave_m": v[0], "pitch_rad": v[1], "roll_rad": v[2], "heave_rate_m_s": v[3],
+            "pitch_rate_rad_s": v[4], "roll_rate_rad_s": v[5], "vertical_acc_m_s2": v[6],
+            "actuator_force_n": m[I_ACTUATOR].copy(), "base_force_n": row[self._sl_base].copy(),
+            "stroke_m": m[I_STROKE].copy(), "stroke_rate_m_s": m[I_STROKE_RATE].copy(),
+            "tyre_force_n": row[self._sl_tyre].copy(),
+            "road_height_m": row[self._sl_road].copy(),
+            "jet_force_n": v[I_JET_FORCE], "flow_lps": v[I_FLOW],
+            "pose_rad": m[I_POSE].copy(), "n_clipped": int(self.n_clipped[i]),
+            "reward_terms": dict(zip(REWARD_TERMS, t[:-1], strict=True)),
+            "termination": TERMINATIONS[int(self.code[i])],
+        }

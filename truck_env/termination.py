@@ -1,0 +1,51 @@
+"""Physical limits that end an episode (``terminated``) and their names in ``info``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from .params import _check_range
+
+TERMINATIONS = ("", "bump_stop", "wheel_lift", "rollover")
+"""info["termination"] values; index = the core's termination code (higher = more severe)."""
+
+
+@dataclass(frozen=True)
+class TerminationLimits:
+    """Limits checked at the end of every control step.
+
+    * ``bump_stop``: |stroke| > ``stroke_limit_m`` at any wheel;
+    * ``wheel_lift``: a tyre load < ``min_tyre_force_n``;
+    * ``rollover``: lateral load-transfer ratio |ΣF_left − ΣF_right| / ΣF ≥
+      ``max_load_transfer_ratio`` or |roll| > ``max_roll_deg``.
+    """
+
+    max_roll_deg: float = 6.0
+    """Rollover indicator by angle [deg]: beyond it the bump stops (±100 mm over the 1.075 m
+    half-track ≈ 5.3°) are exceeded and the linear model no longer holds."""
+    max_load_transfer_ratio: float = 1.0
+    """Rollover indicator (1: one side fully unloaded)."""
+    min_tyre_force_n: float = 0.0
+    """A tyre load below this [N] means the wheel has left the road."""
+    stroke_limit_m: float | None = None
+    """Bump-stop travel from static equilibrium [m]; None: ``vehicle.stroke_limit_m``."""
+    enabled: tuple[str, ...] = TERMINATIONS[1:]
+    """Causes that end an episode; ``()`` runs every episode to the time limit (e.g. to
+    reproduce the paper's 10 s runs with the linear model whatever the strokes do)."""
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        _check_range(owner, "max_roll_deg", self.max_roll_deg, 0.0, 90.0, lo_open=True)
+        _check_range(owner, "max_load_transfer_ratio", self.max_load_transfer_ratio, 0.0, 1.0,
+                     lo_open=True)
+        _check_range(owner, "min_tyre_force_n", self.min_tyre_force_n, -1e6, 1e6)
+        if isinstance(self.enabled, str):
+            raise TypeError(f"{owner}.enabled must be a tuple of cause names, got a string")
+        enabled = tuple(self.enabled)
+        bad = sorted(set(enabled) - set(TERMINATIONS[1:]))
+        if bad:
+            raise ValueError(f"{owner}.enabled has unknown cause(s) {bad}; allowed: "
+                             f"{TERMINATIONS[1:]}")
+        object.__setattr__(self, "enabled", enabled)
+        if self.stroke_limit_m is not None:
+            _check_range(owner, "stroke_limit_m", self.stroke_limit_m, 0.0, 10.0, lo_open=True)

@@ -1,0 +1,164 @@
+"""The native vectorised FireTruckAttitude-v0: N trucks in one batched core, array operations.
+
+``gymnasium.make_vec("FireTruckAttitude-v0", num_envs=N, vectorization_mode="vector_entry_point",
+**kwargs)`` takes the single env's keyword arguments (:mod:`truck_env.config`). Semantics:
+
+* Gymnasium 1.x next-step autoreset: a sub-env that ended at step t is reset at step t+1 (its
+  action ignored; reward 0, terminated = truncated = False; obs and info from the reset). An
+  autoreset uses no options: the env's configured scenario and randomisation, as a single
+  env's ``reset()`` would.
+* Seeding, as ``SyncVectorEnv``: ``reset(seed=s)`` seeds sub-env i with ``s + i``; a list
+  gives each sub-env its seed; ``None`` keeps the generators (fresh entropy the first time).
+  Sub-env i then draws exactly what a single env reset with the same seed would draw, so
+  trajectories equal those of N single envs (to floating-point rounding of the batched
+  matrix product, ~1e-12 relative).
+* ``info`` is a Gymnasium vector info dict: every Contract 4 key holds an array over the
+  sub-envs (fresh copies) with its ``"_key"`` mask (all True, one shared read-only array:
+  every sub-env reports every key every step).
+* Large N: from ``truck_env.lean.LEAN_MIN_ENVS`` trucks the core uses its narrow product.
+  On a busy 2-core machine set ``OPENBLAS_NUM_THREADS=1``: multi-threaded BLAS made the
+  N = 64 step ~10× slower in our measurements (experiments/bench_env.py --blas-threads).
+* ``reset(options=...)`` applies the options to every sub-env being reset; the extra key
+  ``"reset_mask"`` (bool (N,)) resets only the masked sub-envs.
+* A base controller object must be built for ``n_envs = num_envs`` trucks.
+"""
+
+from __future__ import annotations
+
+from typing import Any, ClassVar
+
+import numpy as np
+from gymnasium.utils import seeding
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from .config import build_config, parse_options
+from .env import ACTION_SPACE, check_action, lookahead_m, make_sim
+from .observation import observation_space
+from .scenarios import sample_episode
+
+
+def _with_masks(info: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
+    """Gymnasium vector info: each key with its ``_key`` mask (one shared read-only array)."""
+    out: dict[str, Any] = {}
+    for key, value in info.items():
+        out[key] = _with_masks(value, mask) if isinstance(value, dict) else value
+        out[f"_{key}"] = mask
+    return out
+
+
+class FireTruckAttitudeVectorEnv(VectorEnv):
+    """N trucks; see the module docstring."""
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 100,
+                                          "autoreset_mode": AutoresetMode.NEXT_STEP}
+
+    def __init__(self, num_envs: int = 1, max_episode_steps: int | None = None,
+                 **kwargs: Any) -> None:
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or \
+                num_envs < 1:
+            raise ValueError(f"num_envs = {num_envs!r} must be an int >= 1")
+        if max_episode_steps is not None and not (isinstance(max_episode_steps, int)
+                                                  and max_episode_steps >= 1):
+            raise ValueError(f"max_episode_steps = {max_episode_steps!r} must be an int >= 1 "
+                             "or None")
+        self.config = build_config(**kwargs)
+        if self.config.render_mode == "human":
+            raise ValueError("render_mode='human' is not supported by the vector env; "
+                             "allowed: None, 'rgb_array'")
+        self.num_envs = int(num_envs)
+        self.render_mode = self.config.render_mode
+        self.sim = make_sim(self.config, self.num_envs, max_episode_steps)
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.sim.control_dt)}
+        self.single_action_space = ACTION_SPACE
+        self.action_space = batch_space(ACTION_SPACE, self.num_envs)
+        self.single_observation_space = observation_space(
+            self.config.observation, self.config.actuator.force_limit_n)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self._rngs: list[np.random.Generator] | None = None
+        self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._mask = np.ones(self.num_envs, dtype=bool)
+        self._mask.flags.writeable = False  # every sub-env reports every key
+        self._started = False
+        self._renderer: Any = None
+
+    # ----------------------------------------------------------------------------- reset
+
+    def _seed(self, seed: int | list[int | None] | None, idx: np.ndarray) -> None:
+        if self._rngs is None:
+            self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
+        if seed is None:
+            return
+        seeds = ([seed + i for i in range(self.num_envs)] if isinstance(seed, int | np.integer)
+                 else list(seed))
+        if len(seeds) != self.num_envs:
+            raise ValueError(f"reset(seed=...) got {len(seeds)} seeds; expected "
+                             f"{self.num_envs}")
+        for i in idx:
+            if seeds[i] is not None:
+                self._rngs[i] = seeding.np_random(int(seeds[i]))[0]
+
+    def _reset_idx(self, idx: np.ndarray, options: dict[str, Any] | None) -> None:
+        assert self._rngs is not None
+        opts = parse_options(self.config, options)
+        ahead = lookahead_m(self.config)
+        specs = [sample_episode(opts.scenario, self.config.params, self._rngs[i],
+                                opts.randomization, opts.road_seed, ahead) for i in idx]
+        self.sim.reset_trucks(idx, specs)
+
+    def reset(self, *, seed: int | list[int | None] | None = None,
+              options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        opts = dict(options or {})
+        mask = opts.pop("reset_mask", None)
+        if mask is None:
+            idx = np.arange(self.num_envs)
+        else:
+            mask = np.asarray(mask)
+            if mask.shape != (self.num_envs,) or mask.dtype != bool:
+                raise ValueError(f"reset option reset_mask must be a bool array of shape "
+                                 f"({self.num_envs},), got {mask.dtype} {mask.shape}")
+            if not self._started and not mask.all():
+                raise ValueError("the first reset must reset every sub-env")
+            idx = np.flatnonzero(mask)
+        self._seed(seed, idx)
+        self._reset_idx(idx, opts or None)
+        self._autoreset[idx] = False
+        self._started = True
+        return self.sim.obs.copy(), _with_masks(self.sim.info_batch(), self._mask)
+
+    # ------------------------------------------------------------------------------ step
+
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                                          dict[str, Any]]:
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        a, outside = check_action(actions, self.num_envs)
+        sim = self.sim
+        restart = np.flatnonzero(self._autoreset)
+        if restart.size:
+            a = a.copy()
+            a[restart] = 0.0  # next-step autoreset: the action of a restarting env is ignored
+        sim.step(a, clipped=outside)
+        reward = sim.reward.copy()
+        terminated = sim.terminated.copy()
+        truncated = sim.truncated.copy()
+        if restart.size:
+            self._reset_idx(restart, None)
+            reward[restart] = 0.0
+            terminated[restart] = False
+            truncated[restart] = False
+        self._autoreset = terminated | truncated
+        return (sim.obs.copy(), reward, terminated, truncated,
+                _with_masks(sim.info_batch(), self._mask))
+
+    # ---------------------------------------------------------------------------- render
+
+    def render(self) -> tuple[np.ndarray, ...] | None:
+        if self.render_mode is None:
+            return None
+        from .render import TruckRenderer  # lazy: drawing is optional
+        from .render_snapshot import snapshot
+
+        if self._renderer is None:
+            self._renderer = TruckRenderer(self.config.params, width=640, height=480)
+        return tuple(self._renderer.frame(snapshot(self.sim, i)) for i in range(self.num_envs))
