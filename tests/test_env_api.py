@@ -245,7 +245,8 @@ def test_reward_is_minus_weighted_sum_of_named_terms() -> None:
         assert t["roll"] == pytest.approx((info["roll_rad"] / np.radians(w.roll_ref_deg)) ** 2,
                                           rel=1e-12)
         assert t["effort"] == pytest.approx(np.mean((info["actuator_force_n"] / 25e3) ** 2))
-        assert t["stroke"] == pytest.approx(np.mean((info["stroke_m"] / 0.1) ** 2))
+        stroke_limit_m = TruckParams().vehicle.stroke_limit_m
+        assert t["stroke"] == pytest.approx(np.mean((info["stroke_m"] / stroke_limit_m) ** 2))
 
 
 def test_passive_truck_scores_order_one_per_step_on_paper_random() -> None:

@@ -22,8 +22,8 @@ limit is crossed; ``info["termination"]`` says which: ``"bump_stop"`` (|stroke| 
 load-transfer ratio ≥ 1 or |roll| > 6°); "" otherwise (limits and the set of enabled causes:
 ``termination=`` kwarg, :class:`truck_env.termination.TerminationLimits`; ``{"enabled": ()}``
 runs every episode to its end). ``truncated`` at the end of the scenario. Note: at the
-nominal pose a steady 120 L/s jet alone deflects the front-left strut by ≈0.101 m, just past
-the ±0.10 m stop, so the passive truck can terminate on the paper scenarios.
+nominal pose a steady 120 L/s jet alone deflects the front-left strut by ≈0.101 m of the
+±0.15 m travel, so a passive truck on a rough road under the full jet can reach the stop.
 
 ``info`` every step: Contract 4 (SI; per-wheel arrays are fresh copies) plus
 ``termination``, ``scenario`` and ``road_seed``. Seeding: everything random (road seed,

@@ -94,9 +94,11 @@ class VehicleParams:
     """b: middle axle behind the chassis CG [m]."""
     rear_axle_m: float = 2.70
     """c: rear axle behind the chassis CG [m]."""
-    stroke_limit_m: float = 0.10
+    stroke_limit_m: float = 0.15
     """Suspension travel to the bump/rebound stop either side of static equilibrium [m]. Not in
-    the paper; ±100 mm is typical of heavy-truck hydro-pneumatic struts (assumption)."""
+    the paper (assumption): ±150 mm, 300 mm total, the upper end of heavy-vehicle
+    hydro-pneumatic struts; a steady 120 L/s jet alone already compresses the front-left strut
+    by 0.101 m, and the paper's passive truck is simulated without reaching a stop."""
 
     def __post_init__(self) -> None:
         owner = type(self).__name__

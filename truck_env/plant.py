@@ -177,7 +177,7 @@ class DiscretePlant:
             raise ValueError(f"n_steps = {n_steps!r} must be an integer >= 1")
         bu, br, bw = (self.Bd[:, :N_WHEELS], self.Bd[:, N_WHEELS:2 * N_WHEELS],
                       self.Bd[:, 2 * N_WHEELS:])
-        powers = [np.eye(N_STATE)]
+        powers = [np.eye(self.Ad.shape[0])]
         for _ in range(n_steps):
             powers.append(self.Ad @ powers[-1])
         # x_n = A^n x0 + Σ_j A^(n-1-j) (Bu U + Bw w + Br r_j)
