@@ -27,10 +27,14 @@ jet_acceleration_gain` at the measured pose and the design inertias) into the ES
 designed on the suspension model of the literature without the boom and the spray system; the
 ``l…`` variants use linear fal (bandwidth-parameterised LADRC).
 
-One implementation of the step, :func:`adrc_step`, serves two backends: numpy arrays of shape
-(3, n_envs) (channel, truck) for batches and Python floats per channel for ``n_envs == 1``
-(numpy on 3-element arrays is several times slower than plain Python); a test checks that
-both give the same forces.
+:func:`adrc_step` states the step once, for floats or arrays alike. The controller runs it
+through two backends written out for speed: in-place numpy on preallocated (3, n_envs)
+(channel, truck) buffers for batches (``_compute_batch``: ~30 element-wise passes and two
+small single-threaded matrix products per call), and for ``n_envs == 1`` plain Python floats
+in a step compiled per controller (:mod:`baselines.adrc_floats`; numpy on 3-element arrays
+is several times slower than plain Python). Tests check both backends against each other
+(≤ 1e-12), against :func:`adrc_step` itself, and against pinned outputs of the plain
+:func:`adrc_step` implementation they replaced (``tests/test_baselines_regression.py``).
 """
 
 from __future__ import annotations
@@ -42,14 +46,16 @@ import numpy as np
 
 from truck_env.params import TruckParams
 from truck_env.plant import body_inertias, hinge_kinematics
-from truck_env.sensors import I_ACTUATOR, I_ATTITUDE, I_JET_FORCE, I_POSE, I_RATES, N_MEAS
+from truck_env.sensors import I_ACTUATOR, I_ATTITUDE, I_JET_FORCE, I_POSE, I_RATES
 from truck_env.spray import BoomPose, jet_acceleration_gain
 
-from .base import Controller, PoseCache
-from .fal import fal, fal_float
+from .adrc_floats import compile_float_step
+from .base import Controller, PoseCache, matmul_rows
+from .fal import fal
 from .gains import LinearADRCGains, NonlinearADRCGains
 
 DESIGN_MODELS = ("plant", "conventional")
+
 
 
 def design_inertias(params: TruckParams, design: str = "plant") -> tuple[float, float, float]:
@@ -152,32 +158,47 @@ class ADRCController(Controller):
         self.B = input_matrix(params, design)
         self.T = allocation_matrix(self.B)
         k = _channel_constants(gains)
-        # Batched layout (channel, truck): per-channel constants as (3, 1) columns, so that
-        # numpy's inner loops run over the trucks. Per-channel floats for n_envs == 1.
-        self._k = tuple(c if np.ndim(c) == 0 else np.asarray(c, float)[:, None] for c in k)
-        self._k_ch = [tuple(float(np.broadcast_to(c, 3)[i]) for c in k) for i in range(3)]
-        # meas -> [y (3), S_applied (3), rates (3), F_l, pose (4)] in one product and one
-        # conversion to floats (n_envs == 1 path).
-        w = np.zeros((N_MEAS, 14))
-        w[I_ATTITUDE, :3] = np.eye(3)
-        w[I_ACTUATOR, 3:6] = self.B.T
-        w[I_RATES, 6:9] = np.eye(3)
-        w[I_JET_FORCE, 9] = 1.0
-        w[I_POSE, 10:] = np.eye(4)
-        self._w = w
-        self._bt = np.ascontiguousarray(self.B.T)  # U (…, 6) @ Bᵀ -> S (…, 3)
-        self._tt = np.ascontiguousarray(self.T.T)  # S (…, 3) @ Tᵀ -> U (…, 6)
+        self._fast = self.n_envs == 1
         self._pose_key: Any = None
         self._h: Any = None
-        self._h_batch = PoseCache(lambda pose: jet_acceleration_gain(
-            params, BoomPose(*pose.T), inertias=self.inertias))
-        self._fast = self.n_envs == 1
+        if self._fast:
+            self._init_floats(k)
+        else:
+            self._init_arrays(k)
         self.reset()
+
+    def _init_floats(self, k: tuple) -> None:
+        """The float backend (:mod:`baselines.adrc_floats`), compiled for these gains."""
+        ch = [tuple(float(np.broadcast_to(c, 3)[i]) for c in k) for i in range(3)]
+        self._step = compile_float_step(self.B, self.T, ch, self.dt_s, self.jet_model)
+        self._out = np.zeros((1, 6))  # returned by every call (see compute)
+
+    def _init_arrays(self, k: tuple) -> None:
+        """Constants and work buffers of the batched backend, all (3, n_envs) C-contiguous:
+        a full-size constant costs half the time of a (3, 1) column broadcast in numpy."""
+        n = self.n_envs
+        b1, b2, b3, kp, kd, tau, dlt, a1, d1, a2, d2 = k
+
+        def full(c: Any) -> np.ndarray:
+            return np.ascontiguousarray(np.broadcast_to(np.asarray(c, float)[:, None], (3, n)))
+
+        # h·β3 as (h·β3)·fal like adrc_step's ``h * b3 * fe``
+        self._kb = {"b1": full(b1), "b2": full(b2), "hb3": self.dt_s * full(b3),
+                    "kp": full(kp), "kd": full(kd), "dlt": full(dlt), "d1": full(d1),
+                    "d2": full(d2)}
+        self._expo = (tau, a1, a2)
+        self._work = np.empty((5, 3, n))  # y, S_applied, d_known, two temporaries
+        self._bt = np.ascontiguousarray(self.B.T)  # U (…, 6) @ Bᵀ -> S (…, 3)
+        self._neg_tt = -np.ascontiguousarray(self.T.T)  # (−S) (…, 3) @ (−Tᵀ) -> U (…, 6)
+        self._h_batch = PoseCache(lambda pose: np.ascontiguousarray(jet_acceleration_gain(
+            self.params, BoomPose(*pose.T), inertias=self.inertias).T))
 
     # ----------------------------------------------------------------- known jet term (eq 30)
     def _jet_gain(self, pose: np.ndarray) -> np.ndarray:
         """H (n_envs, 3) at the measured poses (n_envs, 4), cached while they do not change."""
-        return self._h_batch(pose)
+        if self._fast:
+            return np.array([self._jet_gain_floats(np.asarray(pose[0], float).tolist())])
+        return self._h_batch(pose).T
 
     def _jet_gain_floats(self, pose: list[float]) -> list[float]:
         """H (3 floats) at one measured pose (4 floats), cached while it does not change."""
@@ -194,7 +215,7 @@ class ADRCController(Controller):
         m = self._check_mask(mask)
         if self._fast:
             if m is None or m[0]:
-                self._zf = [[0.0] * 3 for _ in range(3)]  # [z1, z2, z3] lists per channel
+                self._zf = [0.0] * 9  # [z1, z2, z3] of heave, the same of pitch, of roll
                 self._start_pending = True
             return
         if m is None:
@@ -207,7 +228,7 @@ class ADRCController(Controller):
 
     def get_state(self) -> np.ndarray:
         if self._fast:
-            return np.asarray(self._zf, dtype=float).T.reshape(1, 9)
+            return np.asarray(self._zf, dtype=float).reshape(3, 3).T.reshape(1, 9)
         return self._z.transpose(2, 0, 1).reshape(self.n_envs, 9).copy()
 
     def set_state(self, state: np.ndarray) -> None:
@@ -215,52 +236,82 @@ class ADRCController(Controller):
         s = self._check_state(state)
         self._start_pending = False
         if self._fast:
-            self._zf = s.reshape(3, 3).T.tolist()
+            self._zf = s.reshape(3, 3).T.ravel().tolist()
         else:
             self._z = s.reshape(self.n_envs, 3, 3).transpose(1, 2, 0).copy()
             self._pending[:] = False
 
     def compute(self, meas: np.ndarray) -> np.ndarray:
-        """Desired forces (n_envs, 6) [N] from the measurement (n_envs, N_MEAS)."""
-        self._check_meas(meas)
-        if self._fast:
-            return self._compute_one(meas[0])
-        y = meas[:, I_ATTITUDE].T
-        s_applied = (meas[:, I_ACTUATOR] @ self._bt).T
-        if self.jet_model:
-            d_known = (meas[:, I_JET_FORCE, None] * self._jet_gain(meas[:, I_POSE])).T
-        else:
-            d_known = 0.0
-        z = self._z
+        """Desired forces (n_envs, 6) [N] from the measurement (n_envs, N_MEAS).
+
+        A new array for n_envs > 1. For n_envs == 1 the same (1, 6) array is returned by
+        every call and overwritten by the next one (~0.7 µs of the ~5 µs call): copy it to
+        keep it (``truck_env.sim`` and :mod:`baselines.closed_loop` consume it at once).
+        """
+        if getattr(meas, "shape", None) != self._meas_shape:
+            self._check_meas(meas)
+        if not self._fast:
+            return self._compute_batch(meas)
+        # the float backend (:mod:`baselines.adrc_floats`): one tolist, then the compiled step
+        v = meas.tolist()[0]
+        start = self._start_pending
+        self._start_pending = False
+        if self.jet_model:  # F_l·H (eq 30)
+            pose = v[I_POSE]
+            if pose != self._pose_key:
+                self._jet_gain_floats(pose)
+            f_l, hh = v[I_JET_FORCE], self._h
+            return self._step(v, self._zf, f_l * hh[0], f_l * hh[1], f_l * hh[2], start,
+                              self._out)
+        return self._step(v, self._zf, 0.0, 0.0, 0.0, start, self._out)
+
+    def _compute_batch(self, meas: np.ndarray) -> np.ndarray:
+        """:func:`adrc_step` in place on the (3, n_envs) buffers (same operation order)."""
+        y, s_app, d, e, f = self._work
+        np.copyto(y, meas[:, I_ATTITUDE].T)
+        matmul_rows(meas[:, I_ACTUATOR], self._bt, out=s_app.T)  # S_applied = B·U (eq 31)
+        if self.jet_model:  # F_l·H (eq 30)
+            np.multiply(self._h_batch(meas[:, I_POSE]), meas[:, I_JET_FORCE], out=d)
+        z1, z2, z3 = self._z
         if self._start_pending:
             m = self._pending
-            start = observer_start(y[:, m], meas[m][:, I_RATES].T, s_applied[:, m],
-                                   d_known[:, m] if self.jet_model else 0.0)
+            start = observer_start(y[:, m], meas[m][:, I_RATES].T, s_app[:, m],
+                                   d[:, m] if self.jet_model else 0.0)
             for j in range(3):
-                z[j][:, m] = start[j]
+                self._z[j][:, m] = start[j]
             m[:] = False
             self._start_pending = False
-        z[0], z[1], z[2], s = adrc_step(z[0], z[1], z[2], y, s_applied, d_known,
-                                        self.dt_s, self._k, fal)
-        return s.T @ self._tt
-
-    def _compute_one(self, v: np.ndarray) -> np.ndarray:
-        """The same step on Python floats, one channel at a time (n_envs == 1)."""
-        ys = (v @ self._w).tolist()
+        c, h = self._kb, self.dt_s
+        tau, a1, a2 = self._expo
+        # ESO (eq 33)
+        np.subtract(z1, y, out=e)
+        fe = fal(e, tau, c["dlt"], out=f)
+        np.multiply(c["b1"], e, out=e)            # z1 ← z1 + h (z2 − β1 e)
+        np.subtract(z2, e, out=e)
+        e *= h
+        z1 += e
+        np.multiply(c["b2"], fe, out=e)           # z2 ← z2 + h (z3 − β2 fal + d + S)
+        np.subtract(z3, e, out=e)
         if self.jet_model:
-            f_l = ys[9]
-            hh = self._jet_gain_floats(ys[10:])
-            d = (f_l * hh[0], f_l * hh[1], f_l * hh[2])
+            e += d
+        e += s_app
+        e *= h
+        z2 += e
+        fe *= c["hb3"]                            # z3 ← z3 − h β3 fal
+        z3 -= fe
+        # control law (eq 35) as −S = β1' fal(z1) + β2' fal(z2) + (z3 + d): fal is odd, so
+        # this is −S exactly, and U = (−S)ᵀ·(−Tᵀ) is the allocation (errata 20)
+        neg_s = fal(z1, a1, c["d1"], out=e)
+        neg_s *= c["kp"]
+        if a2 == 1.0:
+            np.multiply(c["kd"], z2, out=f)
         else:
-            d = (0.0, 0.0, 0.0)
-        h, zf, kc = self.dt_s, self._zf, self._k_ch
-        if self._start_pending:
-            for i in range(3):
-                zf[i] = list(observer_start(ys[i], ys[6 + i], ys[3 + i], d[i]))
-            self._start_pending = False
-        s = [0.0, 0.0, 0.0]
-        for i in range(3):
-            z = zf[i]
-            z[0], z[1], z[2], s[i] = adrc_step(z[0], z[1], z[2], ys[i], ys[3 + i], d[i], h,
-                                               kc[i], fal_float)
-        return np.dot(s, self._tt)[None, :]
+            fal(z2, a2, c["d2"], out=f)
+            f *= c["kd"]
+        neg_s += f
+        if self.jet_model:
+            np.add(z3, d, out=f)
+            neg_s += f
+        else:
+            neg_s += z3
+        return matmul_rows(neg_s.T, self._neg_tt)

@@ -95,12 +95,39 @@ class PassiveController(Controller):
         return self._zeros.copy()
 
 
+BLAS_SERIAL_MNK = 65536 * 4
+"""Largest m·n·k of a matrix product that OpenBLAS runs on one thread (its SMP threshold,
+``interface/gemm.c``: 65536 × GEMM_MULTITHREAD_THRESHOLD = 4). Above it OpenBLAS wakes its
+threads, which on a loaded 2-core machine made a (4096×31)·(31×6) product ~40× slower
+(7 ms instead of 0.17 ms, measured here; the switch was seen between 4.7e5 and 7.6e5)."""
+
+
+def matmul_rows(a: np.ndarray, b: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+    """``a (n, k) @ b (k, m)`` into ``out (n, m)``, in row blocks that stay single-threaded.
+
+    Same numbers as ``a @ b`` (each output row is its own dot products); ``out`` may be any
+    view BLAS accepts (e.g. the transpose of a C-contiguous (m, n) buffer).
+    """
+    n, k = a.shape
+    m = b.shape[1]
+    rows = max(1, BLAS_SERIAL_MNK // max(1, k * m))
+    if n <= rows:
+        return a @ b if out is None else np.matmul(a, b, out=out)
+    if out is None:
+        out = np.empty((n, m), dtype=np.result_type(a, b))
+    for i in range(0, n, rows):
+        np.matmul(a[i:i + rows], b, out=out[i:i + rows])
+    return out
+
+
 class PoseCache:
     """Cache of a pose-dependent quantity ``fn(pose (…, 4)) -> array`` [rad in, any out].
 
     Recomputed only when the measured boom/monitor angles change (they are held most of the
-    time), so the per-call cost is one comparison (of Python lists for a single truck, which
-    is ~10× cheaper than ``np.array_equal`` on 4 numbers).
+    time), so the per-call cost is one comparison: of Python lists for a single truck
+    (~10× cheaper than ``np.array_equal`` on 4 numbers), else of the (4, n) transpose of the
+    poses with a stored contiguous copy into a preallocated bool buffer (the (n, 4) layout's
+    inner loop of 4 is ~2× slower).
     """
 
     _SMALL = 16
@@ -108,6 +135,7 @@ class PoseCache:
     def __init__(self, fn: Callable[[np.ndarray], np.ndarray]) -> None:
         self._fn = fn
         self._key: Any = None
+        self._eq: np.ndarray | None = None
         self._value: np.ndarray | None = None
 
     def __call__(self, pose: np.ndarray) -> np.ndarray:
@@ -116,7 +144,12 @@ class PoseCache:
             if key != self._key:
                 self._key = key
                 self._value = self._fn(np.array(pose, dtype=float))
-        elif not (isinstance(self._key, np.ndarray) and np.array_equal(pose, self._key)):
-            self._key = np.array(pose, dtype=float)
-            self._value = self._fn(self._key)
+            return self._value  # type: ignore[return-value]
+        pt = pose.T
+        key, eq = self._key, self._eq
+        if not (isinstance(key, np.ndarray) and key.shape == pt.shape
+                and np.equal(pt, key, out=eq).all()):
+            self._key = np.array(pt, dtype=float)  # contiguous (4, n) copy
+            self._eq = np.empty(pt.shape, dtype=bool)
+            self._value = self._fn(np.array(pose, dtype=float))
         return self._value  # type: ignore[return-value]

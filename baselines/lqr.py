@@ -49,7 +49,7 @@ from truck_env.sensors import (
 )
 from truck_env.spray import BoomPose, jet_lever_arms
 
-from .base import Controller, PoseCache
+from .base import Controller, PoseCache, matmul_rows
 from .gains import LQRGains
 
 
@@ -112,6 +112,11 @@ class LQRController(Controller):
         self.feedforward = bool(feedforward)
         self.K = lqr_gain(params, self.dt_s, gains)
         self._kx_meas = -(state_reconstruction(params) @ self.K[:, :N_STATE].T)  # 31 × 6
+        # only the measurements the state reconstruction uses (attitude … stroke rates): the
+        # product is ~40 % cheaper without the zero rows of actuator forces, jet and pose
+        used = np.flatnonzero(np.any(self._kx_meas != 0.0, axis=1))
+        self._cols = slice(int(used[0]), int(used[-1]) + 1)
+        self._kx_used = np.ascontiguousarray(self._kx_meas[self._cols])
         self._kxi = -self.K[:, N_STATE:].T.copy()  # 3 × 6
         ff = jet_feedforward_map(params)
         boom = params.boom
@@ -138,7 +143,12 @@ class LQRController(Controller):
         desired forces exceeds ``gains.anti_windup_limit_n`` (the actuator limit).
         """
         self._check_meas(meas)
-        u = meas @ self._kx_meas + self._xi @ self._kxi
+        # row blocks keep OpenBLAS single-threaded (see baselines.base.matmul_rows)
+        if self.n_envs == 1:
+            u = meas @ self._kx_meas + self._xi @ self._kxi
+        else:
+            u = matmul_rows(meas[:, self._cols], self._kx_used)
+            u += matmul_rows(self._xi, self._kxi)
         if self.feedforward:
             u += meas[:, I_JET_FORCE, None] * self._ff(meas[:, I_POSE])
         lim = self.gains.anti_windup_limit_n
@@ -147,9 +157,10 @@ class LQRController(Controller):
             if max(ul) <= lim and min(ul) >= -lim:
                 self._xi += self.dt_s * meas[:, I_ATTITUDE]
             return u
-        step = self.dt_s * meas[:, I_ATTITUDE]
-        saturated = np.abs(u).max(axis=1) > lim
-        if saturated.any():
-            step[saturated] = 0.0
+        step = np.multiply(meas[:, I_ATTITUDE], self.dt_s)
+        # per-truck test only if some force is beyond the limit: a row-wise max over 6
+        # columns costs ~10× a whole-array max
+        if u.max() > lim or u.min() < -lim:
+            step[np.abs(u).max(axis=1) > lim] = 0.0
         self._xi += step
         return u

@@ -14,7 +14,8 @@
 * ``lqr``: the same for the LQR's Bryson scales.
 * ``stability``: slowest pole and least damping of every controller at nominal gains, at the
   plant step (1 ms) and the env's control step (10 ms).
-* ``bench``: µs per ``compute()`` call at n_envs = 1 and 4096 (median of repeats).
+* ``bench``: µs per ``compute()`` call of every controller at n_envs = 1, 64 and 4096
+  (median of repeats; :func:`benchmark`).
 Use ``--params`` presets of :mod:`truck_env.params` to retune for another truck.
 """
 
@@ -125,6 +126,7 @@ def stability_report(params: TruckParams) -> None:
 
 
 def _median_us(fn: Callable[[], Any], number: int, repeat: int = 15) -> float:
+    """Median over ``repeat`` timings of ``number`` calls of ``fn`` [µs per call]."""
     times = []
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -134,35 +136,48 @@ def _median_us(fn: Callable[[], Any], number: int, repeat: int = 15) -> float:
     return float(np.median(times) * 1e6)
 
 
-def benchmark(params: TruckParams, sizes: tuple[int, ...] = (1, 4096)) -> dict:
-    """µs per compute() call (median over repeats) and per ControllerPolicy.predict().
+SEQ_BYTES_MAX = 2 ** 21
+"""The replayed measurement arrays of one benchmark size hold at most this much [B]: as in the
+env, where the measurement was just written by the plant step, the controller should read it
+from cache, not from DRAM (50 arrays of 1 MB at n_envs = 4096 made every call a cold read)."""
+
+
+def benchmark(params: TruckParams, sizes: tuple[int, ...] = (1, 64, 4096),
+              names: tuple[str, ...] = baselines.CONTROLLERS, repeat: int = 15) -> dict:
+    """µs per compute() call (median over ``repeat`` timings) and per ControllerPolicy.predict().
 
     The measurements are a recorded closed-loop sequence (passive truck on the paper's
     random-road case with spray), replayed in a cycle, so every branch (fal zones, pose
-    cache) behaves as in a real run; for n_envs > 1 each truck gets a shifted copy.
+    cache, anti-windup) behaves as in a real run; for n_envs > 1 each truck gets a shifted
+    copy. The machine may be shared: compare figures of one run, and the calibration line.
     """
     out = {}
     # Calibration: this machine's cost of one small numpy call (≈1 µs when idle), to scale
     # the figures below when the machine is shared.
     a3 = np.ones(3)
-    out["numpy_call"] = us = _median_us(lambda: np.add(a3, a3), 20000)
+    out["numpy_call"] = us = _median_us(lambda: np.add(a3, a3), 20000, repeat)
     print(f"calibration: np.add on 3 floats {us:.2f} µs/call (idle machine ≈ 1 µs)")
     road, jet = paper_random_case(params, duration_s=2.0)
     log = simulate(baselines.make_controller("passive", params, 1e-3), params, road,
                    jet).meas[:, 0]
     for n in sizes:
         shifts = np.arange(n) % len(log)
-        seq = [np.ascontiguousarray(log[(k + shifts) % len(log)]) for k in range(50)]
-        number = 2000 if n == 1 else 10
-        for name in baselines.CONTROLLERS:
+        n_seq = int(np.clip(SEQ_BYTES_MAX // (8 * log[0].size * n), 2, 50))
+        stride = len(log) // n_seq
+        seq = [np.ascontiguousarray(log[(k * stride + shifts) % len(log)])
+               for k in range(n_seq)]
+        number = 2000 if n == 1 else max(10, 20000 // n)
+        for name in names:
             ctrl = baselines.make_controller(name, params, 1e-3, n)
             it = itertools.cycle(seq)
-            out[name, n] = us = _median_us(lambda c=ctrl, i=it: c.compute(next(i)), number)
+            out[name, n] = us = _median_us(lambda c=ctrl, i=it: c.compute(next(i)), number,
+                                           repeat)
             print(f"compute() {name:13s} n_envs={n:5d}: {us:9.1f} µs/call"
                   f"{'' if n == 1 else f' ({us / n * 1e3:.1f} ns/truck)'}")
     policy = baselines.ControllerPolicy("madrc", params, 1e-2, FORCE_LIMIT_N)
     obs_seq = itertools.cycle([(m / MEAS_SCALE).astype(np.float32) for m in log[:50]])
-    out["policy_madrc", 1] = us = _median_us(lambda: policy.predict(next(obs_seq)), 2000)
+    out["policy_madrc", 1] = us = _median_us(lambda: policy.predict(next(obs_seq)), 2000,
+                                             repeat)
     print(f"ControllerPolicy('madrc').predict n_envs=1: {us:.1f} µs/call")
     return out
 
