@@ -7,9 +7,14 @@ runs long enough to include the env's chunk refills and episode resets. Targets 
 2 CPU cores): single env without base controller >= Pendulum-v1; with MADRC >= Pendulum/4;
 vector env at N = 4096 >= 5,000,000 env-steps/s without base, >= 500,000 with MADRC.
 
-``--blas-threads`` sets OPENBLAS/OMP/MKL thread counts before numpy is imported: on a busy
-2-core machine multi-threaded BLAS can make the mid-sized products of the vector env many
-times slower (the numbers printed say which setting was used).
+The vector env limits BLAS to one thread while it steps (its ``blas_threads=1`` default,
+truck_env.blas); ``--vector-blas-threads 0`` measures it with BLAS left alone.
+``--blas-threads`` sets OPENBLAS/OMP/MKL thread counts for the whole process before numpy is
+imported (the numbers printed say which setting was used).
+
+Rows "control_linear" use the opt-in ``road_sampling="control_linear"`` (road sampled at the
+control-step boundaries, linear in between: 2 samples per wheel and step instead of 10); the
+default rows use the exact plant-rate road. All medians are printed again in one table.
 """
 
 from __future__ import annotations
@@ -31,6 +36,8 @@ def _parse() -> argparse.Namespace:
     p.add_argument("--blas-threads", type=int, default=None,
                    help="BLAS threads (default: the library's own choice)")
     p.add_argument("--scenario", default="paper_random", help="scenario of the truck env")
+    p.add_argument("--vector-blas-threads", type=int, default=1,
+                   help="the vector env's blas_threads (0: None, BLAS left alone)")
     p.add_argument("--quick", action="store_true", help="short runs (smoke test)")
     return p.parse_args()
 
@@ -94,12 +101,15 @@ def main() -> None:
     scen = {"scenario": args.scenario}
     rows: list[tuple[str, float, str]] = []
     print(f"# python {sys.version.split()[0]}, cores {os.cpu_count()}, BLAS threads "
-          f"{args.blas_threads or 'default'}, scenario {args.scenario}, median of {r}",
-          flush=True)
+          f"{args.blas_threads or 'default'} (vector env: "
+          f"{args.vector_blas_threads or 'BLAS left alone'}), scenario {args.scenario}, "
+          f"median of {r}", flush=True)
 
     def report(name: str, rate: float, note: str = "") -> None:
         rows.append((name, rate, note))
-        print(f"{name:42s} {rate:>14,.0f} env-steps/s  {note}", flush=True)
+        print(f"{name:52s} {rate:>12,.0f} env-steps/s  {note}", flush=True)
+
+    vblas = args.vector_blas_threads or None
 
     cart = _single(lambda: gym.make("CartPole-v1"), int(20000 * q), r)
     report("CartPole-v1", cart)
@@ -112,16 +122,29 @@ def main() -> None:
                     int(3000 * q), r)
     report("FireTruckAttitude-v0 single, MADRC base", madrc,
            _verdict(madrc, pend / 4, "Pendulum-v1 / 4"))
+    lin = {"road_sampling": "control_linear"}
+    single_l = _single(lambda: gym.make("FireTruckAttitude-v0", **scen, **lin),
+                       int(20000 * q), r)
+    report("FireTruckAttitude-v0 single, no base, control_linear", single_l,
+           _verdict(single_l, pend, "Pendulum-v1"))
     for base in (None, "madrc"):
-        for n in (1, 64, 1024, 4096):
-            steps = max(120, int(min(3000, 400_000 // n) * q)) if base is None else \
-                max(60, int(min(600, 40_000 // n) * q))
-            rate = _vector(n, steps, r, base_controller=base, **scen)
-            note = ""
-            if n == 4096:
-                target = TARGET_VECTOR_NONE if base is None else TARGET_VECTOR_MADRC
-                note = _verdict(rate, target, f"{target:,}")
-            report(f"vector N={n}, {'MADRC base' if base else 'no base'}", rate, note)
+        for road in ("plant", "control_linear"):
+            for n in (1, 64, 1024, 4096):
+                if road == "control_linear" and n < 1024:
+                    continue  # the option matters where road sampling dominates
+                steps = max(120, int(min(3000, 400_000 // n) * q)) if base is None else \
+                    max(60, int(min(600, 40_000 // n) * q))
+                rate = _vector(n, steps, r, base_controller=base, road_sampling=road,
+                               blas_threads=vblas, **scen)
+                note = ""
+                if n == 4096:
+                    target = TARGET_VECTOR_NONE if base is None else TARGET_VECTOR_MADRC
+                    note = _verdict(rate, target, f"{target:,}")
+                tag = "" if road == "plant" else ", control_linear"
+                report(f"vector N={n}, {'MADRC base' if base else 'no base'}{tag}", rate, note)
+    print("\n| case | median env-steps/s | note |\n|---|---:|---|")
+    for name, rate, note in rows:
+        print(f"| {name} | {rate:,.0f} | {note} |")
 
 
 def _verdict(rate: float, target: float, name: str) -> str:

@@ -21,6 +21,11 @@ Both envs take the same keyword arguments (unknown ones raise, naming them):
 ``sensor_noise_std`` None, 31 stds or {measurement name: std} (SI units)
 ``include_base_force``, ``preview_distances_m``, ``preview_scale_m``: observation extras
 ``chunk_steps``      control steps of inputs precomputed per refill (None: automatic)
+``road_sampling``    ``"plant"`` (default: road sampled under the wheels at every plant step)
+                     or ``"control_linear"`` (opt-in, faster: sampled at the control-step
+                     boundaries and linear in time in between, folded exactly into the
+                     control map; an approximation of the road input, see
+                     ``truck_env.fused.ROAD_SAMPLINGS`` and tests/test_env_road_sampling.py)
 ``render_mode``      None, "rgb_array" or "human"
 ==================== ============================================================================
 
@@ -35,6 +40,7 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 from .actuator import DEFAULT_FORCE_LIMIT_N, DEFAULT_RESIDUAL_SCALE, ActuatorParams
+from .fused import ROAD_SAMPLINGS
 from .observation import DEFAULT_PREVIEW_SCALE_M, ObservationConfig
 from .params import SimulationParams, TruckParams
 from .reward import RewardWeights
@@ -82,6 +88,7 @@ class EnvConfig:
     observation: ObservationConfig
     chunk_steps: int | None
     render_mode: str | None
+    road_sampling: str = "plant"
 
 
 def build_config(scenario: str | Scenario = DEFAULT_SCENARIO,
@@ -98,13 +105,16 @@ def build_config(scenario: str | Scenario = DEFAULT_SCENARIO,
                  sensor_noise_std: Any = None, include_base_force: bool = False,
                  preview_distances_m: tuple[float, ...] = (),
                  preview_scale_m: float = DEFAULT_PREVIEW_SCALE_M,
-                 chunk_steps: int | None = None, render_mode: str | None = None) -> EnvConfig:
+                 chunk_steps: int | None = None, render_mode: str | None = None,
+                 road_sampling: str = "plant") -> EnvConfig:
     """Validate the env's keyword arguments into an :class:`EnvConfig`."""
     params = TruckParams() if params is None else params
     if not isinstance(params, TruckParams):
         raise TypeError(f"params must be a TruckParams, got {type(params).__name__}")
     if plant_dt_s is not None:
         params = params.with_changes(sim=SimulationParams(plant_dt_s=float(plant_dt_s)))
+    if road_sampling not in ROAD_SAMPLINGS:
+        raise ValueError(f"road_sampling = {road_sampling!r}; allowed: {ROAD_SAMPLINGS}")
     if render_mode not in RENDER_MODES:
         raise ValueError(f"render_mode = {render_mode!r}; allowed: {RENDER_MODES}")
     if base_controller is None and include_base_force:
@@ -131,7 +141,7 @@ def build_config(scenario: str | Scenario = DEFAULT_SCENARIO,
                                       include_base_force=bool(include_base_force),
                                       preview_distances_m=tuple(preview_distances_m),
                                       preview_scale_m=preview_scale_m),
-        chunk_steps=chunk_steps, render_mode=render_mode)
+        chunk_steps=chunk_steps, render_mode=render_mode, road_sampling=road_sampling)
 
 
 def make_base_controller(config: EnvConfig, n_envs: int) -> Any:

@@ -46,6 +46,7 @@ from .params import N_WHEELS
 from .render_snapshot import RENDER_AHEAD_M
 from .scenarios import sample_episode
 from .sim import TruckSim
+from .sim_one import info_one, step_one
 
 ACTION_SPACE = spaces.Box(-1.0, 1.0, (N_WHEELS,), dtype=np.float32)
 
@@ -70,7 +71,8 @@ def make_sim(config: EnvConfig, n_envs: int, max_episode_steps: int | None = Non
                     config.reward_weights, config.termination, config.observation,
                     controller=make_base_controller(config, n_envs),
                     per_truck_plant=dr is not None and dr.sprung_mass_scale is not None,
-                    chunk_steps=config.chunk_steps, max_episode_steps=max_episode_steps)
+                    chunk_steps=config.chunk_steps, max_episode_steps=max_episode_steps,
+                    road_sampling=config.road_sampling)
 
 
 def lookahead_m(config: EnvConfig) -> float:
@@ -115,23 +117,31 @@ class FireTruckAttitudeEnv(gym.Env):
         if not self._started:
             raise RuntimeError("call reset() before step()")
         sim = self.sim
-        a = np.asarray(action, dtype=np.float64)
+        a = action
+        if not isinstance(a, np.ndarray) or a.dtype.kind != "f":
+            a = np.asarray(action, dtype=np.float64)
         if a.shape != (N_WHEELS,):
             raise ValueError(f"action has shape {a.shape}; expected {(N_WHEELS,)}")
         values = a.tolist()  # 6 numbers: plain Python is cheaper than numpy here
-        total = sum(values)
-        if total != total or abs(total) == math.inf:  # NaN, or inf somewhere
+        if not all(map(math.isfinite, values)):
             raise ValueError(f"action must be finite, got {action!r}")
-        sim.step(a[None], clipped=max(values) > 1.0 or min(values) < -1.0)
-        info = self._info()
+        n_clip = 0
+        if max(values) > 1.0 or min(values) < -1.0:
+            n_clip = sum(1 for x in values if x > 1.0 or x < -1.0)
+        if sim.one is not None:
+            v = step_one(sim, a, n_clip)
+            info = self._info(v)
+        else:
+            sim.step(np.asarray(a, dtype=np.float64)[None], clipped=n_clip > 0)
+            info = self._info()
         if self.render_mode == "human":
             self.render()
         code = int(sim.code[0])
         truncated = code == 0 and sim.t - self._k0 >= self._n_steps
         return sim.obs[0].copy(), float(sim.terms[0, -1]), code > 0, truncated, info
 
-    def _info(self) -> dict[str, Any]:
-        info = self.sim.info_one(0)
+    def _info(self, v: list[float] | None = None) -> dict[str, Any]:
+        info = info_one(self.sim, v) if self.sim.one is not None else self.sim.info_one(0)
         info["scenario"] = self._spec.scenario
         info["road_seed"] = self._spec.road_seed
         return info

@@ -172,12 +172,36 @@ def term_aggregator(weights: RewardWeights) -> np.ndarray:
     return agg
 
 
+ROAD_SAMPLINGS = ("plant", "control_linear")
+"""How the road enters a control step: ``"plant"`` (default) sampled at every plant step;
+``"control_linear"`` sampled at the control-step boundaries k and k+1 and linear in time in
+between, folded exactly into the control map (2 samples per wheel instead of n)."""
+
+
+def linear_road_fold(g_r: np.ndarray, n_sub: int) -> tuple[np.ndarray, tuple[float, float]]:
+    """(S, 12) [G0 | G1] with z_r(j) = (1 − j/n) z_k + (j/n) z_{k+1} folded into g_r (S, 6n),
+    and the weights of (z_k, z_{k+1}) in the last plant step's road input."""
+    g0 = np.zeros((g_r.shape[0], N_WHEELS))
+    g1 = np.zeros_like(g0)
+    for j in range(n_sub):
+        blk = g_r[:, N_WHEELS * j:N_WHEELS * (j + 1)]
+        g0 += (1.0 - j / n_sub) * blk
+        g1 += (j / n_sub) * blk
+    last = (n_sub - 1) / n_sub
+    return np.hstack([g0, g1]), (1.0 - last, last)
+
+
 def _fat(phi: np.ndarray, g_u: np.ndarray, g_w: np.ndarray, g_r: np.ndarray,
          c_meas: np.ndarray, d_meas: np.ndarray, u_scale: float, lagged: bool,
          static_tyre: np.ndarray, kt: np.ndarray, spec: OutputSpec,
-         has_base: bool = False, with_now: bool = False) -> np.ndarray:
+         has_base: bool = False, with_now: bool = False,
+         last_w: tuple[float, ...] | None = None) -> np.ndarray:
+    """``last_w``: weight of each road sample in the last plant step's road input (default:
+    the last sample alone)."""
     s, n_road = phi.shape[0], g_r.shape[1] // N_WHEELS
     lay = Layout(s, n_road, has_base, with_now)
+    if last_w is None:
+        last_w = (0.0,) * (n_road - 1) + (1.0,)
     rows = lay.n_in
     one = np.zeros((rows, 1))
     one[-1] = 1.0
@@ -190,7 +214,9 @@ def _fat(phi: np.ndarray, g_u: np.ndarray, g_w: np.ndarray, g_r: np.ndarray,
     # y sees the inputs held over the last plant step: U, w and the last road sample
     lin[lay.u, s:] += u_scale * d_meas[:, :N_WHEELS].T
     lin[lay.w, s:] += d_meas[:, 2 * N_WHEELS:].T
-    lin[lay.road(n_road - 1), s:] += d_meas[:, N_WHEELS:2 * N_WHEELS].T
+    for j, wj in enumerate(last_w):
+        if wj:
+            lin[lay.road(j), s:] += wj * d_meas[:, N_WHEELS:2 * N_WHEELS].T
     applied = np.zeros((rows, N_WHEELS))
     if lagged:
         applied[:] = lin[:, N_STATE:N_STATE + N_WHEELS]
@@ -200,9 +226,11 @@ def _fat(phi: np.ndarray, g_u: np.ndarray, g_w: np.ndarray, g_r: np.ndarray,
     sig[lay.sig] = np.eye(N_SIG)
     meas = np.hstack([lin[:, s:], applied, sig])
     tyre = one * static_tyre - lin[:, 3:N_DOF] * kt
-    tyre[lay.road(n_road - 1)] += np.diag(kt)
     road_last = np.zeros((rows, N_WHEELS))
-    road_last[lay.road(n_road - 1)] = np.eye(N_WHEELS)
+    for j, wj in enumerate(last_w):
+        if wj:
+            tyre[lay.road(j)] += wj * np.diag(kt)
+            road_last[lay.road(j)] = wj * np.eye(N_WHEELS)
     base = np.zeros((rows, N_WHEELS))
     if has_base:
         base[lay.base_in] = np.eye(N_WHEELS)
@@ -240,7 +268,7 @@ class PlantMaps:
 
     @classmethod
     def build(cls, params: TruckParams, n_sub: int, lag_s: float,
-              spec: OutputSpec) -> PlantMaps:
+              spec: OutputSpec, road_sampling: str = "plant") -> PlantMaps:
         dt = params.sim.plant_dt_s
         ss = state_space(params)
         sensor = SensorModel.from_params(params, ss)
@@ -268,9 +296,15 @@ class PlantMaps:
         common = (c_meas, d_meas)
         k = stiffness_matrix(params)
         _, f_r, f_w = input_matrices(params)
+        last_w = None
+        if road_sampling == "control_linear":
+            g_lin, last_w = linear_road_fold(folded[3], n_sub)
+            folded = (*folded[:3], g_lin)
+        elif road_sampling != "plant":
+            raise ValueError(f"road_sampling = {road_sampling!r}; allowed: {ROAD_SAMPLINGS}")
         return cls(
             w_control=_fat(*folded, *common, spec.force_limit_n, lagged, static, kt, spec,
-                           with_now=True),
+                           with_now=True, last_w=last_w),
             w_plant=_fat(*one_step, *common, 1.0, lagged, static, kt, spec, has_base=True),
             w_reset=_fat(*still, *common, 1.0, lagged, static, kt, spec),
             equilibrium=np.linalg.solve(k, np.hstack([f_r, f_w])),

@@ -93,6 +93,51 @@ class RoadBank:
         data = self.tracks.reshape(-1)
         return data.take(flat) * (1.0 - f) + data.take(flat + 1) * f
 
+    def plant_grid(self, idx: np.ndarray, front0_m: np.ndarray, step_m: np.ndarray,
+                   n_sub: int, offsets_m: np.ndarray, out: np.ndarray) -> None:
+        """Road under the 6 wheels of trucks ``idx`` (all in the bank) at front-axle distances
+        ``front0_m[k, i] + step_m[i]·j``, j < n_sub, into ``out`` (m, len(idx), n_sub·6),
+        sample-major then wheel (the env's input layout).
+
+        The uniform-grid fast path of :meth:`heights`: the fractional grid index is
+        ``front/dx`` plus a per-truck pattern ``(offset_w − lo)/dx + j·step/dx`` computed once,
+        so a sample costs one add instead of distances, offsets and a division; the range is
+        checked at the first and last sample of each step (the index is linear in j). Equal
+        to :meth:`heights` up to rounding of the index (~1e-16 relative; tests check 1e-12)."""
+        m, n_i = front0_m.shape
+        lo, dx = self.lo[idx], self.dx[idx]
+        span = (self.hi[idx] - lo) / dx
+        # per-truck pattern over (j, wheel), and the per-step part front/dx
+        pat = ((offsets_m[None, None, :] - lo[:, None, None]) / dx[:, None, None]
+               + (step_m / dx)[:, None, None] * np.arange(n_sub)[None, :, None]
+               ).reshape(n_i, n_sub * N_WHEELS)
+        c = front0_m / dx[None, :]  # (m, I)
+        lo_pat, hi_pat = pat.min(axis=1), pat.max(axis=1)
+        if not (np.all(c + lo_pat >= 0.0) and np.all(c + hi_pat <= span)):
+            raise ValueError("road sampled outside its generated range; increase length_m or "
+                             "lead_in_m of the scenario's road")
+        clamp = bool(np.any(c + hi_pat >= (self.npts[idx] - 1).astype(float)))
+        width = self.tracks.shape[2]
+        base = np.tile(((idx[:, None] * 2 + _TRACK_OF_WHEEL[None]) * width).astype(np.intp),
+                       (1, n_sub))  # (I, n·6)
+        data = self.tracks.reshape(-1)
+        data1 = data[1:]
+        # blocks of trucks over all m steps: a truck's few grid cells stay in cache (the
+        # grids of all trucks, ~150 MB at N = 4096, do not)
+        block = max(1, BLOCK_SAMPLES // (m * n_sub * N_WHEELS))
+        for a in range(0, n_i, block):
+            b = min(n_i, a + block)
+            u = c[:, a:b, None] + pat[None, a:b]  # (m, B, n·6)
+            i = u.astype(np.intp)  # u >= 0: truncation = floor
+            if clamp:
+                np.minimum(i, (self.npts[idx[a:b]] - 2)[None, :, None], out=i)
+            np.subtract(u, i, out=u)  # f
+            i += base[None, a:b]
+            h = data.take(i)
+            h *= 1.0 - u
+            u *= data1.take(i)
+            np.add(h, u, out=out[:, a:b])
+
 
 def road_heights(bank: RoadBank, roads: list[Any], idx: np.ndarray, vehicle: VehicleParams,
                  front_m: np.ndarray, gridded: np.ndarray | None = None) -> np.ndarray:
@@ -136,40 +181,57 @@ def preview_heights(bank: RoadBank, roads: list[Any], idx: np.ndarray,
     return np.concatenate([out[..., 0], out[..., 1]], axis=-1)
 
 
+class JetPlan:
+    """What :func:`jet_signals` needs from the trucks' episode specs, gathered once per set of
+    episodes (Python loops over the trucks here, not at every refill)."""
+
+    def __init__(self, specs: list[Any], arms: list[np.ndarray | None], idx: np.ndarray
+                 ) -> None:
+        flow_groups: dict[Any, list[int]] = defaultdict(list)
+        for r, i in enumerate(idx):
+            flow_groups[specs[i].flow].append(r)
+        self.flow_groups = dict(flow_groups)
+        self.scale = np.array([specs[i].flow_scale for i in idx])
+        held = np.array([arms[i] is not None for i in idx], dtype=bool)
+        self.held_rows = np.flatnonzero(held)
+        sched = [specs[idx[r]].pose for r in self.held_rows]
+        self.held_angles = np.array([[p.luffing.value_rad, p.rotation.value_rad,
+                                      p.jet_elevation.value_rad, p.jet_azimuth.value_rad]
+                                     for p in sched]).reshape(-1, 4)
+        self.held_arms = np.array([arms[idx[r]] for r in self.held_rows]).reshape(-1, 3)
+        pose_groups: dict[Any, list[int]] = defaultdict(list)
+        for r in np.flatnonzero(~held):
+            pose_groups[specs[idx[r]].pose].append(int(r))
+        self.pose_groups = dict(pose_groups)
+
+
 def jet_signals(specs: list[Any], arms: list[np.ndarray | None], idx: np.ndarray,
-                t_s: np.ndarray, boom: Any, density_kg_m3: float) -> np.ndarray:
+                t_s: np.ndarray, boom: Any, density_kg_m3: float,
+                plan: JetPlan | None = None) -> np.ndarray:
     """(len(idx), m, 9) [F_jet, flow, δ, γ, α, β, w (3)] at control times t_s (len(idx), m).
 
-    ``arms[i]``: truck i's constant lever arms when its pose is held, else None.
+    ``arms[i]``: truck i's constant lever arms when its pose is held, else None. ``plan``:
+    a :class:`JetPlan` of the same ``specs, arms, idx`` (built here if None).
     """
+    if plan is None:
+        plan = JetPlan(specs, arms, idx)
     n, m = t_s.shape
     out = np.empty((n, m, 9))
-    flow_groups: dict[Any, list[int]] = defaultdict(list)
-    for r, i in enumerate(idx):
-        flow_groups[specs[i].flow].append(r)
-    scale = np.array([specs[i].flow_scale for i in idx])
-    for flow, rows in flow_groups.items():
+    for flow, rows in plan.flow_groups.items():
         out[rows, :, 1] = np.asarray(flow(t_s[rows]), dtype=float)
-    out[:, :, 1] *= scale[:, None]
+    out[:, :, 1] *= plan.scale[:, None]
     out[:, :, 0] = jet_reaction_force_n(out[:, :, 1], boom.outlet_area_m2, density_kg_m3)
-    held = np.array([arms[i] is not None for i in idx], dtype=bool)
-    if held.any():
-        rows = np.flatnonzero(held)
-        sched = [specs[idx[r]].pose for r in rows]
-        out[rows, :, 2:6] = np.array([[p.luffing.value_rad, p.rotation.value_rad,
-                                       p.jet_elevation.value_rad, p.jet_azimuth.value_rad]
-                                      for p in sched])[:, None, :]
-        out[rows, :, 6:9] = np.array([arms[idx[r]] for r in rows])[:, None, :]
-    pose_groups: dict[Any, list[int]] = defaultdict(list)
-    for r in np.flatnonzero(~held):
-        pose_groups[specs[idx[r]].pose].append(int(r))
-    for sched, rows in pose_groups.items():
-        pose = sched(t_s[rows])
+    rows = plan.held_rows
+    if rows.size:
+        out[rows, :, 2:6] = plan.held_angles[:, None, :]
+        out[rows, :, 6:9] = plan.held_arms[:, None, :]
+    for sched, rows_p in plan.pose_groups.items():
+        pose = sched(t_s[rows_p])
         for j, angle in enumerate((pose.luffing_rad, pose.rotation_rad,
                                    pose.jet_elevation_rad, pose.jet_azimuth_rad)):
-            out[rows, :, 2 + j] = angle
-        p = out[rows, :, 2:6]
-        out[rows, :, 6:9] = jet_lever_arms(boom, BoomPose(p[..., 0], p[..., 1], p[..., 2],
-                                                          p[..., 3]))
+            out[rows_p, :, 2 + j] = angle
+        p = out[rows_p, :, 2:6]
+        out[rows_p, :, 6:9] = jet_lever_arms(boom, BoomPose(p[..., 0], p[..., 1], p[..., 2],
+                                                            p[..., 3]))
     out[:, :, 6:9] *= out[:, :, 0:1]
     return out

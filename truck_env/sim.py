@@ -15,11 +15,19 @@ no physics of its own:
   ``chunk_steps`` control steps (default :func:`auto_chunk_steps`). Memory, float64: the
   chunk ``chunk_steps·N·(6n + 17)`` (+ 31 with noise, + 2P with preview), 48 · 4096 · 77 · 8 B
   ≈ 121 MB at N = 4096, n = 10; the random roads' grids ``N·2·n_points``, ≈ 150 MB at
-  N = 4096 for ``paper_random`` (2,340 points per track);
-* reward terms and termination codes from the fused outputs.
+  N = 4096 for ``paper_random`` (2,340 points per track). Gridded roads are sampled by
+  uniform-grid index arithmetic (``RoadBank.plant_grid``). Opt-in
+  ``road_sampling="control_linear"``: the road is sampled at the control-step boundaries
+  only and taken linear in time in between, folded exactly into the control map
+  (``fused.linear_road_fold``; 2 samples per wheel and step instead of n, a smaller product);
+  with a base controller the plant-rate samples are interpolated from the same two;
+* reward terms and termination codes from the fused outputs;
+* the single env (N = 1, wide product) steps through :mod:`truck_env.sim_one`: the same maps
+  with one 1-D product and the small derived quantities in plain Python.
 
 Time grid: control step k covers t ∈ [kT, (k+1)T); plant sub-step j samples the road at
-t = kT + j·dt; flow, pose and jet force are sampled at t = kT and held over the control step
+t = kT + j·dt (default; ``control_linear``: (1 − j/n)·z(kT) + (j/n)·z((k+1)T));
+flow, pose and jet force are sampled at t = kT and held over the control step
 (zero-order hold at the control rate). Values reported after the step are at t = (k+1)T,
 including the measured flow, jet force and pose (the next step's held values); the road
 height reported with them is the sample held over the last plant step (the input the plant
@@ -35,28 +43,30 @@ from typing import Any
 import numpy as np
 
 from .actuator import ActuatorParams
-from .fused import N_SIG, Layout, OutputSpec, PlantMaps, term_aggregator
+from .fused import N_SIG, ROAD_SAMPLINGS, Layout, OutputSpec, PlantMaps, term_aggregator
 from .lean import LEAN_MIN_ENVS, LeanCompleter
 from .observation import ObservationConfig
 from .params import N_WHEELS, TruckParams, _check_range
 from .plant import N_JET, N_STATE
 from .profiles import HoldAngle
-from .refill import RoadBank, is_gridded, jet_signals, preview_heights, road_heights
+from .refill import (
+    JetPlan,
+    RoadBank,
+    is_gridded,
+    jet_signals,
+    preview_heights,
+    road_heights,
+)
 from .reward import REWARD_TERMS, RewardWeights
 from .roads import wheel_road_heights_m
 from .scenarios import EpisodeSpec, scaled_params
 from .sensors import (
-    I_ACTUATOR,
-    I_FLOW,
-    I_JET_FORCE,
-    I_POSE,
-    I_STROKE,
-    I_STROKE_RATE,
-    I_VERT_ACC,
     MEAS_SCALE,
     N_LINEAR,
     N_MEAS,
 )
+from .sim_info import info_batch, info_row
+from .sim_one import OneTruck
 from .spray import jet_lever_arms
 from .termination import TERMINATIONS, TerminationLimits
 
@@ -95,11 +105,18 @@ class TruckSim:
                  actuator: ActuatorParams, reward: RewardWeights, limits: TerminationLimits,
                  obs_config: ObservationConfig, controller: Any = None,
                  per_truck_plant: bool = False, chunk_steps: int | None = None,
-                 max_episode_steps: int | None = None, lean: bool | None = None) -> None:
+                 max_episode_steps: int | None = None, lean: bool | None = None,
+                 road_sampling: str = "plant") -> None:
         self.params, self.n = params, int(n_envs)
         self.dt = params.sim.plant_dt_s
         self.n_sub = plant_steps_per_control(control_dt_s, self.dt)
         self.control_dt = self.n_sub * self.dt
+        if road_sampling not in ROAD_SAMPLINGS:
+            raise ValueError(f"road_sampling = {road_sampling!r}; allowed: {ROAD_SAMPLINGS}")
+        self.road_sampling = road_sampling
+        self.road_linear = road_sampling == "control_linear"
+        # road samples per wheel in a control step's input: every plant step, or 2 boundaries
+        self.n_road = 2 if self.road_linear else self.n_sub
         self.actuator, self.limits, self.obs_config = actuator, limits, obs_config
         self.controller = controller
         self.max_episode_steps = max_episode_steps
@@ -113,7 +130,7 @@ class TruckSim:
         self.nominal = self._build(params)
         n, s = self.n, self.nominal.n_states
         self.s = s
-        self.lay_c, self.lay_p, self.lay_r = (Layout(s, self.n_sub, with_now=True),
+        self.lay_c, self.lay_p, self.lay_r = (Layout(s, self.n_road, with_now=True),
                                               Layout(s, 1, True), Layout(s, 1))
         self.agg = term_aggregator(reward)
         self._enabled = np.array([c in limits.enabled for c in TERMINATIONS[1:]])
@@ -122,6 +139,7 @@ class TruckSim:
         self.lagged = actuator.has_lag
         self.completer = LeanCompleter(self.lay_c, self.spec,
                                        np.asarray(params.vehicle.tyre_stiffness_n_per_m))
+        self._col_now = N_JET + N_WHEELS * self.n_road  # ext column of [sig(k) | 1]
         self._w_ctrl, self._w_plant = self._narrow(self.nominal)
         self.static_tyre = np.repeat(self._static(self.nominal)[None], n, axis=0)
         if per_truck_plant:
@@ -130,7 +148,6 @@ class TruckSim:
         # [w(k) | road (n samples) | sig(k) | 1 | sig(k+1) | 1], sig = jet, flow, pose
         k = self.k_chunk
         self.ext_buf = np.zeros((k, n, self.lay_c.n_in - self.lay_c.ext.start))
-        self._col_now = N_JET + N_WHEELS * self.n_sub
         self.ext_buf[..., self._col_now + N_SIG] = 1.0
         self.ext_buf[..., -1] = 1.0
         n_prev = obs_config.n_preview
@@ -150,6 +167,9 @@ class TruckSim:
         self.noise_rngs: list[np.random.Generator | None] = [None] * n
         self._arms: list[np.ndarray | None] = [None] * n
         self.bank = RoadBank(n)
+        self._jet_plan: JetPlan | None = None
+        vehicle = params.vehicle
+        self._offsets = np.array([x - vehicle.front_axle_m for x in vehicle.wheel_x_m])
         self._gridded = np.zeros(n, dtype=bool)
         self.start_m = np.zeros(n)
         self.speed = np.zeros(n)
@@ -160,11 +180,15 @@ class TruckSim:
         lay = self.lay_c
         self._sl_meas, self._sl_feat, self._sl_margin = lay.meas, lay.feat, lay.margin
         self._sl_tyre, self._sl_road, self._sl_base = lay.tyre, lay.road_last, lay.base
-        last = lay.road(self.n_sub - 1).start - lay.ext.start
+        last = lay.road(self.n_road - 1).start - lay.ext.start
         self._sl_road_ext = slice(last, last + N_WHEELS)
+        self._sl_road0_ext = slice(N_JET, N_JET + N_WHEELS)
         self._any_code = False
         self._any_clipped = False
         self._make_views()
+        # the single env's fast path (truck_env.sim_one): N = 1 with the wide product
+        self.one = OneTruck(self) if self.n == 1 and not self.lean else None
+        self._last_terms: list[float] = [0.0] * (len(REWARD_TERMS) + 1)
 
     _VIEWS = ("_obs_meas", "_obs_base", "_obs_prev")
 
@@ -184,15 +208,25 @@ class TruckSim:
         self._make_views()
 
     def _build(self, params: TruckParams) -> PlantMaps:
-        return PlantMaps.build(params, self.n_sub, self.actuator.lag_s, self.spec)
+        return PlantMaps.build(params, self.n_sub, self.actuator.lag_s, self.spec,
+                               self.road_sampling)
 
     def _narrow(self, maps: PlantMaps) -> tuple[np.ndarray, np.ndarray]:
         """The maps the hot path multiplies by: all columns, or [x⁺ | linear meas] (lean)."""
         if not self.lean:
             return maps.w_control, maps.w_plant
         width = self.s + N_LINEAR
-        return (np.ascontiguousarray(maps.w_control[:, :width]),
-                np.ascontiguousarray(maps.w_plant[:, :width]))
+        # the narrow columns ignore the pass-through rows [sig | 1 | sig | 1] at the end of
+        # the control map's input: drop them from the product (exact: they are zero)
+        rows = self.s + N_WHEELS + self._col_now
+        ctrl = maps.w_control[:, :width]
+        assert not ctrl[rows:].any(), "narrow control map depends on pass-through rows"
+        # likewise the plant map's [base] and [sig | 1] rows: keep [x | u | w | road]
+        plant = maps.w_plant[:, :width]
+        lay = self.lay_p
+        keep = np.r_[0:lay.base_in.start, lay.w.start:lay.road(0).stop]
+        assert not np.delete(plant, keep, axis=0).any(), "narrow plant map uses pass-through"
+        return np.ascontiguousarray(ctrl[:rows]), np.ascontiguousarray(plant[keep])
 
     def _static(self, maps: PlantMaps) -> np.ndarray:
         """Static tyre loads [N]: the constant row of the tyre columns."""
@@ -213,6 +247,7 @@ class TruckSim:
         idx = np.asarray(idx, dtype=np.intp)
         if any(sp.sprung_mass_scale != 1.0 for sp in specs):
             self._make_per_truck()
+        self._jet_plan = None  # the episodes change
         out = self.out.copy()  # the previous outputs may still be referenced by an info
         lay = self.lay_r
         for i, spec in zip(idx, specs, strict=True):
@@ -267,10 +302,17 @@ class TruckSim:
         if prev is not None:
             self.obs[i, self._col_prev:] = prev / self.obs_config.preview_scale_m
 
-    def _signals(self, idx: np.ndarray, t_s: np.ndarray) -> np.ndarray:
-        """(len(idx), m, 9) [F_jet, flow, δ, γ, α, β, w (3)] at control times t_s."""
+    def _signals(self, idx: np.ndarray, t_s: np.ndarray, everyone: bool = False
+                 ) -> np.ndarray:
+        """(len(idx), m, 9) [F_jet, flow, δ, γ, α, β, w (3)] at control times t_s.
+        ``everyone``: idx is all trucks; their JetPlan is kept until the next reset."""
+        plan = None
+        if everyone:
+            if self._jet_plan is None:
+                self._jet_plan = JetPlan(self.specs, self._arms, idx)
+            plan = self._jet_plan
         return jet_signals(self.specs, self._arms, idx, t_s, self.params.boom,
-                           self.params.water.density_kg_m3)
+                           self.params.water.density_kg_m3, plan)
 
     def _preview(self, idx: np.ndarray, t_s: np.ndarray) -> np.ndarray:
         """(len(idx), m, 2P) road heights ahead of the front axle at t_s: left P, right P."""
@@ -289,19 +331,13 @@ class TruckSim:
         t_ctrl = ks * self.control_dt  # past an episode's end: clamped, never used
         # signals at the start (k) and the end (k+1) of each step
         ks_sig = np.minimum(k_start[:, None] + np.arange(m + 1), self.n_steps[idx, None])
-        t_plant = t_ctrl[..., None] + self.dt * np.arange(self.n_sub)
-        s = self.start_m[idx, None, None] + self.speed[idx, None, None] * t_plant
-        roads = [sp.road if sp is not None else None for sp in self.specs]
-        road = road_heights(self.bank, roads, idx, self.params.vehicle, s,
-                            self._gridded[idx])  # (I, m, n, 6)
-        sig_all = self._signals(idx, ks_sig * self.control_dt)  # (I, m + 1, 9)
-        sig, sig_next = sig_all[:, :m], sig_all[:, 1:]
         everyone = len(idx) == self.n and bool((idx == np.arange(self.n)).all())  # a slice
+        sig_all = self._signals(idx, ks_sig * self.control_dt, everyone)  # (I, m + 1, 9)
+        sig, sig_next = sig_all[:, :m], sig_all[:, 1:]
         cols = slice(None) if everyone else idx
         ext = self.ext_buf[slot0:]
         ext[:, cols, :N_JET] = sig[..., N_SIG:].transpose(1, 0, 2)
-        ext[:, cols, N_JET:N_JET + N_WHEELS * self.n_sub] = road.reshape(
-            len(idx), m, -1).transpose(1, 0, 2)
+        self._fill_road(idx, t_ctrl, ext, everyone)
         now = self._col_now
         ext[:, cols, now:now + N_SIG] = sig[..., :N_SIG].transpose(1, 0, 2)
         ext[:, cols, -1 - N_SIG:-1] = sig_next[..., :N_SIG].transpose(1, 0, 2)
@@ -313,6 +349,39 @@ class TruckSim:
                 rng = self.noise_rngs[i]
                 assert rng is not None
                 self.noise_buf[slot0:, i] = rng.standard_normal((m, N_MEAS)) * self.noise_std
+
+    def _fill_road(self, idx: np.ndarray, t_ctrl: np.ndarray, ext: np.ndarray,
+                   everyone: bool) -> None:
+        """Road under the wheels at every plant step of control times t_ctrl (I, m) into the
+        road columns of ``ext`` (m, N, ·): gridded roads by the bank's uniform-grid path,
+        the others by their profiles (refill.road_heights)."""
+        n, (n_i, m) = self.n_sub, t_ctrl.shape
+        cols = slice(N_JET, N_JET + N_WHEELS * self.n_road)
+        if self.road_linear:  # the boundaries k and k+1 of each step: 2 "sub-steps" of T
+            n, dt = 2, self.control_dt
+        else:
+            dt = self.dt
+        grid = self._gridded[idx]
+        g = np.flatnonzero(grid)
+        if g.size:
+            ig = idx[g]
+            front0 = (self.start_m[ig, None] + self.speed[ig, None] * t_ctrl[g]).T  # (m, G)
+            step = self.speed[ig] * dt
+            if everyone and g.size == n_i:
+                self.bank.plant_grid(ig, front0, step, n, self._offsets, ext[:, :, cols])
+            else:
+                tmp = np.empty((m, g.size, n * N_WHEELS))
+                self.bank.plant_grid(ig, front0, step, n, self._offsets, tmp)
+                ext[:, ig, cols] = tmp
+        other = np.flatnonzero(~grid)
+        if other.size:
+            io = idx[other]
+            t_plant = t_ctrl[other, :, None] + dt * np.arange(n)
+            s = self.start_m[io, None, None] + self.speed[io, None, None] * t_plant
+            roads = [sp.road if sp is not None else None for sp in self.specs]
+            road = road_heights(self.bank, roads, io, self.params.vehicle, s,
+                                np.zeros(io.size, dtype=bool))  # (O, m, n, 6)
+            ext[:, io, cols] = road.reshape(io.size, m, -1).transpose(1, 0, 2)
 
     # -------------------------------------------------------------------------------- step
 
@@ -336,13 +405,13 @@ class TruckSim:
         self._any_clipped = clipped
         ext = self.ext_buf[p]
         if self.controller is None:
-            inp = np.concatenate((self.out[:, :self.s], a, ext), axis=1)
+            inp = np.concatenate((self.out[:, :self.s], a,
+                                  ext[:, :self._col_now] if self.lean else ext), axis=1)
             out = inp @ self._w_ctrl if not self.per_truck else self._apply(inp, self._w_ctrl)
             if self.lean:
                 applied = out[:, N_STATE:N_STATE + N_WHEELS] if self.lagged else a * self.lim
                 out = self.completer.complete(out, applied, ext[:, -1 - N_SIG:-1],
-                                              ext[:, self._sl_road_ext], None,
-                                              self.static_tyre)
+                                              self._road_last(ext), None, self.static_tyre)
         else:
             out = self._substeps(a, ext)
         self.out = out
@@ -365,6 +434,13 @@ class TruckSim:
         if self.prev_buf is not None:
             np.divide(self.prev_buf[p], self.obs_config.preview_scale_m, out=self._obs_prev)
 
+    def _road_last(self, ext: np.ndarray) -> np.ndarray:
+        """(N, 6) road input of the control step's last plant step."""
+        if not self.road_linear:
+            return ext[:, self._sl_road_ext]
+        w = (self.n_sub - 1) / self.n_sub
+        return (1.0 - w) * ext[:, self._sl_road0_ext] + w * ext[:, self._sl_road_ext]
+
     def _substeps(self, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
         """n plant steps with the base controller called at each (Contract 2)."""
         s, lim = self.s, self.lim
@@ -384,8 +460,15 @@ class TruckSim:
             u = np.add(base, residual)
             np.minimum(u, lim, out=u)
             np.maximum(u, -lim, out=u)
-            road = ext[:, N_JET + N_WHEELS * j:N_JET + N_WHEELS * (j + 1)]
-            inp = np.concatenate((out[:, :s], u, base, w, road, tail), axis=1)
+            if self.road_linear:  # z_k + (j/n)(z_{k+1} − z_k), as fused.linear_road_fold
+                wj = j / self.n_sub
+                road = (1.0 - wj) * ext[:, self._sl_road0_ext] + wj * ext[:, self._sl_road_ext]
+            else:
+                road = ext[:, N_JET + N_WHEELS * j:N_JET + N_WHEELS * (j + 1)]
+            if self.lean:  # the narrow map has no rows for the pass-through base and tail
+                inp = np.concatenate((out[:, :s], u, w, road), axis=1)
+            else:
+                inp = np.concatenate((out[:, :s], u, base, w, road, tail), axis=1)
             out = self._apply(inp, self._w_plant)
             if self.lean:
                 applied = out[:, N_STATE:N_STATE + N_WHEELS] if self.lagged else u
@@ -467,41 +550,8 @@ class TruckSim:
 
     def info_batch(self) -> dict[str, Any]:
         """Contract 4 for every truck: arrays (N, ...) in SI units, all fresh copies."""
-        out = self.out
-        m = out[:, self._sl_meas]
-        terms = {name: self.terms[:, j].copy() for j, name in enumerate(REWARD_TERMS)}
-        return {
-            "time_s": self.k * self.control_dt,
-            "heave_m": m[:, 0].copy(), "pitch_rad": m[:, 1].copy(), "roll_rad": m[:, 2].copy(),
-            "heave_rate_m_s": m[:, 3].copy(), "pitch_rate_rad_s": m[:, 4].copy(),
-            "roll_rate_rad_s": m[:, 5].copy(), "vertical_acc_m_s2": m[:, I_VERT_ACC].copy(),
-            "actuator_force_n": m[:, I_ACTUATOR].copy(),
-            "base_force_n": out[:, self._sl_base].copy(), "stroke_m": m[:, I_STROKE].copy(),
-            "stroke_rate_m_s": m[:, I_STROKE_RATE].copy(),
-            "tyre_force_n": out[:, self._sl_tyre].copy(),
-            "road_height_m": out[:, self._sl_road].copy(),
-            "jet_force_n": m[:, I_JET_FORCE].copy(), "flow_lps": m[:, I_FLOW].copy(),
-            "pose_rad": m[:, I_POSE].copy(), "n_clipped": self.n_clipped.copy(),
-            "reward_terms": terms,
-            "termination": np.asarray(TERMINATIONS, dtype=object)[self.code],
-        }
+        return info_batch(self)
 
     def info_one(self, i: int = 0) -> dict[str, Any]:
         """Contract 4 for truck i: Python floats and (6,)/(4,) arrays (fresh copies)."""
-        row = self.out[i]
-        m = row[self._sl_meas]
-        v = m.tolist()
-        t = self.terms[i].tolist()
-        return {
-            "time_s": (self.t - int(self.k0[i])) * self.control_dt,
-            "heave_m": v[0], "pitch_rad": v[1], "roll_rad": v[2], "heave_rate_m_s": v[3],
-            "pitch_rate_rad_s": v[4], "roll_rate_rad_s": v[5], "vertical_acc_m_s2": v[6],
-            "actuator_force_n": m[I_ACTUATOR].copy(), "base_force_n": row[self._sl_base].copy(),
-            "stroke_m": m[I_STROKE].copy(), "stroke_rate_m_s": m[I_STROKE_RATE].copy(),
-            "tyre_force_n": row[self._sl_tyre].copy(),
-            "road_height_m": row[self._sl_road].copy(),
-            "jet_force_n": v[I_JET_FORCE], "flow_lps": v[I_FLOW],
-            "pose_rad": m[I_POSE].copy(), "n_clipped": int(self.n_clipped[i]),
-            "reward_terms": dict(zip(REWARD_TERMS, t[:-1], strict=True)),
-            "termination": TERMINATIONS[int(self.code[i])],
-        }
+        return info_row(self, i)

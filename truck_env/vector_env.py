@@ -16,8 +16,11 @@
   sub-envs (fresh copies) with its ``"_key"`` mask (all True, one shared read-only array:
   every sub-env reports every key every step).
 * Large N: from ``truck_env.lean.LEAN_MIN_ENVS`` trucks the core uses its narrow product.
-  On a busy 2-core machine set ``OPENBLAS_NUM_THREADS=1``: multi-threaded BLAS made the
-  N = 64 step ~10× slower in our measurements (experiments/bench_env.py --blas-threads).
+* ``blas_threads`` (default 1): BLAS threads while the env steps and resets
+  (:class:`truck_env.blas.BlasThreads`, restored afterwards; None leaves BLAS alone).
+  Multi-threaded BLAS made the N = 64 … 4096 steps 2–10× slower on a busy 2-core machine
+  (experiments/bench_env.py). Where the limiter cannot act (no OpenBLAS found, no
+  threadpoolctl) set ``OPENBLAS_NUM_THREADS=1`` before starting Python.
 * ``reset(options=...)`` applies the options to every sub-env being reset; the extra key
   ``"reset_mask"`` (bool (N,)) resets only the masked sub-envs.
 * A base controller object must be built for ``n_envs = num_envs`` trucks.
@@ -32,6 +35,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from .blas import BlasThreads
 from .config import build_config, parse_options
 from .env import ACTION_SPACE, check_action, lookahead_m, make_sim
 from .observation import observation_space
@@ -54,7 +58,7 @@ class FireTruckAttitudeVectorEnv(VectorEnv):
                                           "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int = 1, max_episode_steps: int | None = None,
-                 **kwargs: Any) -> None:
+                 blas_threads: int | None = 1, **kwargs: Any) -> None:
         if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or \
                 num_envs < 1:
             raise ValueError(f"num_envs = {num_envs!r} must be an int >= 1")
@@ -62,6 +66,7 @@ class FireTruckAttitudeVectorEnv(VectorEnv):
                                                   and max_episode_steps >= 1):
             raise ValueError(f"max_episode_steps = {max_episode_steps!r} must be an int >= 1 "
                              "or None")
+        self._blas = BlasThreads(blas_threads)
         self.config = build_config(**kwargs)
         if self.config.render_mode == "human":
             raise ValueError("render_mode='human' is not supported by the vector env; "
@@ -121,7 +126,8 @@ class FireTruckAttitudeVectorEnv(VectorEnv):
                 raise ValueError("the first reset must reset every sub-env")
             idx = np.flatnonzero(mask)
         self._seed(seed, idx)
-        self._reset_idx(idx, opts or None)
+        with self._blas:
+            self._reset_idx(idx, opts or None)
         self._autoreset[idx] = False
         self._started = True
         return self.sim.obs.copy(), _with_masks(self.sim.info_batch(), self._mask)
@@ -138,12 +144,14 @@ class FireTruckAttitudeVectorEnv(VectorEnv):
         if restart.size:
             a = a.copy()
             a[restart] = 0.0  # next-step autoreset: the action of a restarting env is ignored
-        sim.step(a, clipped=outside)
+        with self._blas:
+            sim.step(a, clipped=outside)
         reward = sim.reward.copy()
         terminated = sim.terminated.copy()
         truncated = sim.truncated.copy()
         if restart.size:
-            self._reset_idx(restart, None)
+            with self._blas:
+                self._reset_idx(restart, None)
             reward[restart] = 0.0
             terminated[restart] = False
             truncated[restart] = False

@@ -1,0 +1,112 @@
+"""Limit the BLAS thread count around the vector env's products (restored afterwards).
+
+Why: on a 2-core machine that is also running other work, multi-threaded OpenBLAS made the
+vector env's mid-sized products (N = 64 … 4096 rows, ~100 columns) 2–10× slower than one
+thread in our measurements (experiments/bench_env.py). The env therefore limits the count
+only while it steps, never globally and never at import time.
+
+Mechanism: on Linux the OpenBLAS that numpy loaded is found in ``/proc/self/maps`` and its
+``*_set_num_threads`` entry point called via ctypes (~1 µs); otherwise ``threadpoolctl`` if it
+is installed. Anywhere else (or with another BLAS) the limiter does nothing; then set
+``OPENBLAS_NUM_THREADS=1`` (or ``OMP_NUM_THREADS``) in the environment before starting Python.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import re
+from collections.abc import Callable
+from functools import lru_cache
+from types import TracebackType
+from typing import Any
+
+_SET = ("scipy_openblas_set_num_threads64_", "openblas_set_num_threads64_",
+        "openblas_set_num_threads")
+_GET = ("scipy_openblas_get_num_threads64_", "openblas_get_num_threads64_",
+        "openblas_get_num_threads")
+
+
+@lru_cache(maxsize=1)
+def _openblas() -> tuple[Callable[[int], Any], Callable[[], int]] | None:
+    """(set, get) of the loaded OpenBLAS, or None (not Linux, not OpenBLAS, not loaded)."""
+    import numpy  # noqa: F401  (make sure numpy's BLAS is loaded)
+
+    try:
+        with open("/proc/self/maps") as f:
+            paths = sorted(set(re.findall(r"(/\S*openblas\S*\.so\S*)", f.read())))
+    except OSError:
+        return None
+    for path in paths:
+        try:
+            lib = ctypes.CDLL(path)
+        except OSError:
+            continue
+        setter = next((getattr(lib, s) for s in _SET if hasattr(lib, s)), None)
+        getter = next((getattr(lib, g) for g in _GET if hasattr(lib, g)), None)
+        if setter is not None and getter is not None:
+            setter.argtypes, setter.restype = [ctypes.c_int], None
+            getter.argtypes, getter.restype = [], ctypes.c_int
+            return setter, getter
+    return None
+
+
+class BlasThreads:
+    """Context manager: at most ``n_threads`` BLAS threads inside, the previous count after.
+
+    ``n_threads=None`` does nothing. Re-entrant use is fine (inner blocks see the limit).
+    """
+
+    def __init__(self, n_threads: int | None) -> None:
+        if n_threads is not None and (isinstance(n_threads, bool)
+                                      or not isinstance(n_threads, int) or n_threads < 1):
+            raise ValueError(f"blas_threads = {n_threads!r} must be an int >= 1 or None")
+        self.n_threads = n_threads
+        self._saved: list[int] = []
+        self._pool: Any = None
+
+    @property
+    def active(self) -> bool:
+        """Whether this process's BLAS can be limited (else the context does nothing)."""
+        return self.n_threads is not None and (_threadpoolctl() is not None
+                                               or _openblas() is not None)
+
+    def __enter__(self) -> BlasThreads:
+        if self.n_threads is None:
+            return self
+        ob = _openblas()
+        if ob is not None:
+            self._saved.append(ob[1]())
+            if self._saved[-1] != self.n_threads:
+                ob[0](self.n_threads)
+            return self
+        tpc = _threadpoolctl()
+        if tpc is not None:
+            self._saved.append(-1)
+            self._pool = tpc.threadpool_limits(self.n_threads, user_api="blas")
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:
+        if not self._saved:
+            return
+        before = self._saved.pop()
+        if before == -1:
+            if self._pool is not None:
+                self._pool.restore_original_limits()
+                self._pool = None
+            return
+        ob = _openblas()
+        if ob is not None and before != self.n_threads:
+            ob[0](before)
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {"n_threads": self.n_threads, "_saved": [], "_pool": None}
+
+
+@lru_cache(maxsize=1)
+def _threadpoolctl() -> Any:
+    try:
+        import threadpoolctl
+    except ImportError:
+        return None
+    return threadpoolctl
