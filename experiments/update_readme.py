@@ -3,13 +3,15 @@
 ``python -m experiments.update_readme [--results DIR]`` after
 ``python -m experiments.reproduce_paper``: replaces everything between the markers
 ``<!-- results:start -->`` and ``<!-- results:end -->`` in README.md with
-``DIR/README_tables.md`` and copies the Table 2 roll figure to ``docs/figures/``, so that the
-README's numbers are always the harness's, never typed by hand.
+``DIR/README_tables.md`` and copies the figures it links, and the Table 2 roll figure, to
+``docs/figures/`` (``results/`` is not versioned), so that the README's numbers are always the
+harness's, never typed by hand.
 """
 
 from __future__ import annotations
 
 import argparse
+import re
 import shutil
 from collections.abc import Sequence
 from pathlib import Path
@@ -31,16 +33,32 @@ def splice(readme: str, tables_md: str) -> str:
     return f"{head}{START}\n{tables_md.strip()}\n{END}{tail}"
 
 
+PNG_LINK = re.compile(r"\]\(([^)\s]+\.png)\)")
+
+
+def relink_figures(tables_md: str, results: Path, figures: Path) -> str:
+    """Copy every PNG the snippet links from ``results`` to ``figures`` and relink it there."""
+    def copy(match: re.Match[str]) -> str:
+        name = Path(match.group(1)).name
+        shutil.copyfile(results / name, figures / name)
+        return f"]({figures.as_posix()}/{name})"
+
+    return PNG_LINK.sub(copy, tables_md)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="update_readme", description=__doc__.splitlines()[0])
     p.add_argument("--results", type=Path, default=Path("results"))
     p.add_argument("--readme", type=Path, default=Path("README.md"))
     args = p.parse_args(argv)
+    figures = Path("docs") / "figures"
+    (args.readme.parent / figures).mkdir(parents=True, exist_ok=True)
     tables = (args.results / "README_tables.md").read_text()
+    tables = relink_figures(tables, args.results, args.readme.parent / figures)
+    tables = tables.replace(f"]({(args.readme.parent / figures).as_posix()}/",
+                            f"]({figures.as_posix()}/")
     args.readme.write_text(splice(args.readme.read_text(), tables))
-    figures = args.readme.parent / "docs" / "figures"
-    figures.mkdir(parents=True, exist_ok=True)
-    shutil.copyfile(args.results / FIGURE, figures / FIGURE)
+    shutil.copyfile(args.results / FIGURE, args.readme.parent / figures / FIGURE)
     return 0
 
 

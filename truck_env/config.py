@@ -35,6 +35,7 @@ Both envs take the same keyword arguments (unknown ones raise, naming them):
 
 from __future__ import annotations
 
+import inspect
 from collections.abc import Mapping
 from dataclasses import dataclass, fields
 from typing import Any
@@ -121,6 +122,9 @@ def build_config(scenario: str | Scenario = DEFAULT_SCENARIO,
         raise ValueError("include_base_force=True needs a base_controller")
     if base_controller is None and controller_kwargs:
         raise ValueError("controller_kwargs given without a base_controller")
+    if base_controller is None and residual_scale != DEFAULT_RESIDUAL_SCALE:
+        raise ValueError(f"residual_scale = {residual_scale!r} given without a base_controller "
+                         "(without one the action is the force itself)")
     if base_controller is not None and not isinstance(base_controller, str):
         missing = [m for m in ("reset", "compute") if not callable(getattr(base_controller,
                                                                            m, None))]
@@ -191,5 +195,15 @@ def parse_options(config: EnvConfig, options: Mapping[str, Any] | None) -> Reset
     return ResetOptions(scenario, randomization, seed)
 
 
+def build_config_checked(**kwargs: Any) -> EnvConfig:
+    """:func:`build_config` with unknown keyword arguments named next to the allowed ones."""
+    allowed = inspect.signature(build_config).parameters
+    unknown = sorted(set(kwargs) - set(allowed))
+    if unknown:
+        raise TypeError(f"FireTruckAttitude-v0 got unknown keyword argument(s) {unknown}; "
+                        f"allowed: {sorted(allowed)}")
+    return build_config(**kwargs)
+
+
 __all__ = ["RENDER_MODES", "RESET_OPTIONS", "EnvConfig", "ResetOptions", "build_config",
-           "make_base_controller", "parse_options"]
+           "build_config_checked", "make_base_controller", "parse_options"]

@@ -40,7 +40,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .config import EnvConfig, build_config, make_base_controller, parse_options
+from .config import EnvConfig, build_config_checked, make_base_controller, parse_options
 from .observation import observation_space
 from .params import N_WHEELS
 from .render_snapshot import RENDER_AHEAD_M
@@ -87,7 +87,7 @@ class FireTruckAttitudeEnv(gym.Env):
                                           "render_fps": 100}
 
     def __init__(self, **kwargs: Any) -> None:
-        self.config = build_config(**kwargs)
+        self.config = build_config_checked(**kwargs)
         self.render_mode = self.config.render_mode
         self.sim = make_sim(self.config, 1)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.sim.control_dt)}

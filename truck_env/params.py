@@ -97,7 +97,7 @@ class VehicleParams:
     stroke_limit_m: float = 0.15
     """Suspension travel to the bump/rebound stop either side of static equilibrium [m]. Not in
     the paper (assumption): ±150 mm, 300 mm total, the upper end of heavy-vehicle
-    hydro-pneumatic struts; a steady 120 L/s jet alone already compresses the front-left strut
+    hydro-pneumatic struts; a steady 120 L/s jet alone already extends the front-left strut
     by 0.101 m, and the paper's passive truck is simulated without reaching a stop."""
 
     def __post_init__(self) -> None:

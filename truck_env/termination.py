@@ -21,8 +21,9 @@ class TerminationLimits:
     """
 
     max_roll_deg: float = 6.0
-    """Rollover indicator by angle [deg]: beyond it the bump stops (±100 mm over the 1.075 m
-    half-track ≈ 5.3°) are exceeded and the linear model no longer holds."""
+    """Rollover indicator by angle [deg], conservative: pure body roll reaches the bump stops
+    (±150 mm over the 1.075 m half-track) at ≈ 8°, and the small-angle linear model is already
+    stretched well before that."""
     max_load_transfer_ratio: float = 1.0
     """Rollover indicator (1: one side fully unloaded)."""
     min_tyre_force_n: float = 0.0

@@ -36,7 +36,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from .blas import BlasThreads
-from .config import build_config, parse_options
+from .config import build_config_checked, parse_options
 from .env import ACTION_SPACE, check_action, lookahead_m, make_sim
 from .observation import observation_space
 from .scenarios import sample_episode
@@ -67,7 +67,7 @@ class FireTruckAttitudeVectorEnv(VectorEnv):
             raise ValueError(f"max_episode_steps = {max_episode_steps!r} must be an int >= 1 "
                              "or None")
         self._blas = BlasThreads(blas_threads)
-        self.config = build_config(**kwargs)
+        self.config = build_config_checked(**kwargs)
         if self.config.render_mode == "human":
             raise ValueError("render_mode='human' is not supported by the vector env; "
                              "allowed: None, 'rgb_array'")
