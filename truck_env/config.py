@@ -37,7 +37,7 @@ from __future__ import annotations
 
 import inspect
 from collections.abc import Mapping
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 from typing import Any
 
 from .actuator import DEFAULT_FORCE_LIMIT_N, DEFAULT_RESIDUAL_SCALE, ActuatorParams
@@ -50,6 +50,7 @@ from .scenarios import (
     SCENARIOS,
     DomainRandomization,
     Scenario,
+    coerce_dataclass,
     make_scenario,
 )
 from .termination import TerminationLimits
@@ -59,18 +60,8 @@ RENDER_MODES = (None, "rgb_array", "human")
 
 
 def _dataclass_from(cls: type, value: Any, name: str) -> Any:
-    if value is None:
-        return cls()
-    if isinstance(value, cls):
-        return value
-    if isinstance(value, Mapping):
-        allowed = [f.name for f in fields(cls)]
-        unknown = sorted(set(value) - set(allowed))
-        if unknown:
-            raise TypeError(f"{name}: unknown field(s) {unknown}; allowed: {allowed}")
-        return cls(**value)
-    raise TypeError(f"{name} must be a {cls.__name__}, a dict of its fields or None, got "
-                    f"{type(value).__name__}")
+    """``cls()`` for None, else :func:`truck_env.scenarios.coerce_dataclass`."""
+    return cls() if value is None else coerce_dataclass(cls, value, name)
 
 
 @dataclass(frozen=True)

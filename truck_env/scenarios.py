@@ -108,6 +108,17 @@ def _reject_unknown(owner: str, given: Mapping[str, Any], allowed: Any) -> None:
         raise TypeError(f"{owner}: unknown argument(s) {unknown}; allowed: {sorted(allowed)}")
 
 
+def coerce_dataclass(cls: type, value: Any, name: str) -> Any:
+    """An instance of ``cls`` from an instance or a dict of its fields (unknown keys raise)."""
+    if isinstance(value, cls):
+        return value
+    if isinstance(value, Mapping):
+        _reject_unknown(name, value, [f.name for f in fields(cls)])
+        return cls(**value)
+    raise TypeError(f"{name} must be a {cls.__name__} or a dict of its fields, got "
+                    f"{type(value).__name__}")
+
+
 def _paper_flow(max_flow_lps: float = 120.0, period_s: float = 4.0) -> SinusoidalFlow:
     """Fig. 5a: sinusoidal flow between 0 and the maximum (L/s, errata 13)."""
     return SinusoidalFlow(max_flow_lps=max_flow_lps, period_s=period_s)
@@ -286,13 +297,7 @@ class DomainRandomization:
     def from_any(cls, value: DomainRandomization | Mapping[str, Any] | None
                  ) -> DomainRandomization | None:
         """Accept an instance, a dict of its fields (unknown keys raise) or None."""
-        if value is None or isinstance(value, cls):
-            return value
-        if isinstance(value, Mapping):
-            _reject_unknown(cls.__name__, value, [f.name for f in fields(cls)])
-            return cls(**value)
-        raise TypeError(f"randomization must be a DomainRandomization, a dict or None, got "
-                        f"{type(value).__name__}")
+        return None if value is None else coerce_dataclass(cls, value, "randomization")
 
 
 @dataclass(frozen=True)
