@@ -128,9 +128,12 @@ def test_forces_match_pinned_reference(name: str) -> None:
     u = run(name)
     last, total_abs, checksum = PINNED[name]
     scale = max(abs(total_abs), 1.0)
-    np.testing.assert_allclose(u[-1, 0], last, rtol=1e-12, atol=1e-12 * max(map(abs, last)))
-    assert np.abs(u).sum() == pytest.approx(total_abs, rel=1e-12, abs=1e-12)
-    assert (weights() * u).sum() == pytest.approx(checksum, rel=0, abs=1e-12 * scale)
+    # 1e-9, not 1e-12: LQR's products go through BLAS, whose summation order depends on its
+    # thread count (OPENBLAS_NUM_THREADS=1 moves them by 1.5e-10 relative, measured)
+    rtol = 1e-9
+    np.testing.assert_allclose(u[-1, 0], last, rtol=rtol, atol=rtol * max(map(abs, last)))
+    assert np.abs(u).sum() == pytest.approx(total_abs, rel=rtol, abs=rtol)
+    assert (weights() * u).sum() == pytest.approx(checksum, rel=0, abs=rtol * scale)
 
 
 @pytest.mark.parametrize("name", baselines.CONTROLLERS)
