@@ -44,13 +44,14 @@ from typing import Any
 
 import numpy as np
 
+from truck_env.closed_fold import ZoneLinearModel
 from truck_env.params import TruckParams
 from truck_env.plant import body_inertias, hinge_kinematics
-from truck_env.sensors import I_ACTUATOR, I_ATTITUDE, I_JET_FORCE, I_POSE, I_RATES
+from truck_env.sensors import I_ACTUATOR, I_ATTITUDE, I_JET_FORCE, I_POSE, I_RATES, N_MEAS
 from truck_env.spray import BoomPose, jet_acceleration_gain
 
 from .adrc_floats import compile_float_step
-from .base import Controller, PoseCache, matmul_rows
+from .base import Controller, PoseCache, matmul_rows, probe_linear
 from .fal import fal
 from .gains import LinearADRCGains, NonlinearADRCGains
 
@@ -207,6 +208,39 @@ class ADRCController(Controller):
             self._h = jet_acceleration_gain(self.params, BoomPose(*pose),
                                             inertias=self.inertias).tolist()
         return self._h
+
+    # ---------------------------------------------------------------- linear inside the zones
+    def zone_linear_model(self, meas: np.ndarray) -> ZoneLinearModel:
+        """One call as an exact linear map at the pose of ``meas`` (1, N_MEAS), valid while
+        every fal argument is inside its linear zone (|e| ≤ δ, |z1| ≤ δ1, |z2| ≤ δ2 for the
+        non-linear fal exponents), for :mod:`truck_env.closed_fold`. F_l·H (MADRC) is linear
+        in the measured jet force at a fixed pose."""
+        pose = np.asarray(meas, dtype=float)[0, I_POSE]
+        twin = ADRCController(self.params, self.dt_s, 1 + self.n_state + N_MEAS,
+                              gains=self.gains, jet_model=self.jet_model, design=self.design,
+                              name=self.name)
+        az, am, kz, km = probe_linear(twin, pose)
+        gz, gm = [], []
+        g = self.gains
+        if isinstance(g, NonlinearADRCGains):
+            sel = np.eye(self.n_state)
+            if g.eso_fal_exponent != 1.0:  # e = z1 − y (before the update)
+                y = np.zeros((3, N_MEAS))
+                y[:, I_ATTITUDE] = np.eye(3)
+                gz.append(sel[0:3] / np.asarray(g.eso_fal_delta)[:, None])
+                gm.append(-y / np.asarray(g.eso_fal_delta)[:, None])
+            for expo, delta, rows in ((g.position_fal_exponent, g.position_fal_delta,
+                                       slice(0, 3)),
+                                      (g.rate_fal_exponent, g.rate_fal_delta, slice(3, 6))):
+                if expo != 1.0:  # the law's fal of the updated z1 / z2
+                    scale = 1.0 / np.asarray(delta)[:, None]
+                    gz.append(az[rows] * scale)
+                    gm.append(am[rows] * scale)
+        n_g = sum(a.shape[0] for a in gz)
+        return ZoneLinearModel(az=az, am=am, kz=kz, km=km,
+                               gz=np.vstack(gz) if gz else np.zeros((0, self.n_state)),
+                               gm=np.vstack(gm) if gm else np.zeros((n_g, N_MEAS)),
+                               pose=tuple(pose.tolist()))
 
     # ------------------------------------------------------------------------------ interface
     def reset(self, mask: np.ndarray | None = None) -> None:

@@ -14,6 +14,7 @@ from gymnasium.utils.env_checker import check_env
 from test_env_support import ProportionalController
 
 from truck_env.params import TruckParams, VehicleParams
+from truck_env.reward import REWARD_TERMS
 from truck_env.scenarios import SCENARIOS
 
 ENV_ID = "FireTruckAttitude-v0"
@@ -100,9 +101,10 @@ def test_info_has_contract4_keys_shapes_and_copies() -> None:
     for info in (info0, info1):
         for key, shape in CONTRACT4.items():
             assert np.shape(info[key]) == shape, key
-            if shape:
-                assert isinstance(info[key], np.ndarray) and info[key].base is None, key
-        assert set(info["reward_terms"]) == {"heave", "pitch", "roll", "effort", "stroke"}
+            if shape:  # fresh memory (views of one fresh copy), never the env's own
+                assert isinstance(info[key], np.ndarray), key
+                assert not np.shares_memory(info[key], env.unwrapped.sim.out), key
+        assert tuple(info["reward_terms"]) == REWARD_TERMS  # the single env spells them out
         assert info["termination"] == ""
     assert info1["time_s"] == pytest.approx(0.01)
     # mutating a returned array must not touch the env: the next step is unaffected

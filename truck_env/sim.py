@@ -88,9 +88,10 @@ CHUNK_BUDGET = 200_000
 
 
 def auto_chunk_steps(n_envs: int) -> int:
-    """Chunk length [control steps]: CHUNK_BUDGET / N within [10, 200], so that refills are
-    rare at small N and the buffers stay ~120 MB at N = 4096."""
-    return max(10, min(200, CHUNK_BUDGET // max(n_envs, 1)))
+    """Chunk length [control steps]: CHUNK_BUDGET / N within [10, 1000], so that refills are
+    rare at small N (at N = 1 one per 10 s episode: a refill costs ~0.3 ms of fixed
+    overhead) and the buffers stay ~120 MB at N = 4096."""
+    return max(10, min(1000, CHUNK_BUDGET // max(n_envs, 1)))
 
 
 class TruckSim:
@@ -344,6 +345,8 @@ class TruckSim:
         if self.prev_buf is not None:
             self.prev_buf[slot0:, idx] = self._preview(idx, t_ctrl + self.control_dt
                                                        ).transpose(1, 0, 2)
+        if self.one is not None:
+            self.one.prefold(self, slot0)
         if self.noise_buf is not None:
             for i in idx:
                 rng = self.noise_rngs[i]

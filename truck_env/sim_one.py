@@ -13,10 +13,10 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .closed_fold import FoldedLoop, fold_closed_loop
 from .fused import N_SIG
 from .params import N_WHEELS
 from .plant import N_JET
-from .reward import REWARD_TERMS
 from .sensors import (
     I_ACTUATOR,
     I_FLOW,
@@ -26,6 +26,7 @@ from .sensors import (
     I_STROKE_RATE,
     I_VERT_ACC,
     MEAS_SCALE,
+    N_MEAS,
 )
 from .termination import TERMINATIONS
 
@@ -47,6 +48,29 @@ class OneTruck:
         w = sim.spec.reward.weights.tolist()
         self.weights = [-x for x in w]
         self.summed: np.ndarray | None = None  # cache of _summed_plant_map
+        # the exogenous part of the maps (road, jet, pose: known in advance), multiplied out
+        # once per refill for the whole chunk (prefold), so that a step multiplies only by
+        # the rows of the state and the forces
+        self.pre: np.ndarray | None = None       # (K, n_out) control map
+        self.pre_sub: np.ndarray | None = None   # (K, n_sub, n_out) plant map, per plant step
+        self.w_xa: np.ndarray | None = None      # control map rows [x | a]
+        self.w_xb: np.ndarray | None = None      # summed plant map rows [x | base]
+        self.w_xub: np.ndarray | None = None     # plain plant map rows [x | u | base]
+        self.w_u: np.ndarray | None = None       # plant map rows [u] (the residual's part)
+        self.inp = np.zeros(self.s + N_WHEELS)   # [x | a] of the control map (reused)
+        self.inp_xub = np.zeros(self.s + 2 * N_WHEELS)  # [x | u | base] of the plain map
+        self.width = self.s + N_MEAS  # [x⁺ | meas]: what an intermediate plant step yields
+        self.rows = (np.zeros(self.width), np.zeros(self.width))  # substeps_one's work rows
+        # the closed loop folded over a control step (truck_env.closed_fold), when the base
+        # controller offers a zone-linear model and the pose is held over the chunk
+        self.fold: FoldedLoop | None = None
+        self.folds: dict[tuple, FoldedLoop] = {}  # by (pose, map): poses repeat over resets
+        self.pre_fold: np.ndarray | None = None  # (K, n_cols) its exogenous part per slot
+        self.z: np.ndarray | None = None  # controller state after the last folded step
+        self.q: np.ndarray | None = None  # the folded map's input row (reused)
+        self.row_meas = tuple(r[None, self.s:] for r in self.rows)  # their meas, (1, 31)
+        self.w_xb_n: np.ndarray | None = None    # their [x⁺ | meas] columns, contiguous
+        self.w_xub_n: np.ndarray | None = None
         self.sl = {  # info arrays: slices of the output row
             "actuator_force_n": slice(self.m0 + I_ACTUATOR.start, self.m0 + I_ACTUATOR.stop),
             "base_force_n": lay.base,
@@ -55,6 +79,73 @@ class OneTruck:
                                      self.m0 + I_STROKE_RATE.stop),
             "tyre_force_n": lay.tyre, "road_height_m": lay.road_last,
             "pose_rad": slice(self.m0 + I_POSE.start, self.m0 + I_POSE.stop)}
+
+    def prefold(self, sim: TruckSim, slot0: int) -> None:
+        """Multiply the precomputed inputs of slots ``slot0``… by the exogenous rows of the
+        maps (after every refill; linearity: ``[x | a | e] @ W = [x | a] @ W_xa + e @ W_e``,
+        equal to the one product up to the order of the sums, ~1e-16 relative)."""
+        s = self.s
+        if sim.controller is None:
+            w = sim._w_ctrl if not sim.per_truck else sim._w_ctrl[0]
+            self.w_xa = np.ascontiguousarray(w[:s + N_WHEELS])
+            pre = self.pre
+            if pre is None or pre.shape != (sim.k_chunk, w.shape[1]):
+                pre = self.pre = np.zeros((sim.k_chunk, w.shape[1]))
+            np.matmul(sim.ext_buf[slot0:, 0], w[s + N_WHEELS:], out=pre[slot0:])
+            return
+        lay = sim.lay_p
+        w = sim._w_plant if not sim.per_truck else sim._w_plant[0]
+        ws = _summed_plant_map(sim)
+        self.w_xb = np.ascontiguousarray(np.vstack((ws[:s], ws[lay.base_in])))
+        self.w_xub = np.ascontiguousarray(w[:lay.base_in.stop])
+        self.w_xb_n = np.ascontiguousarray(self.w_xb[:, :self.width])
+        self.w_xub_n = np.ascontiguousarray(self.w_xub[:, :self.width])
+        self.w_u = np.ascontiguousarray(w[lay.u])
+        ext = sim.ext_buf[slot0:, 0]  # (m, ·) [w | road (n_road) | sig(k) | 1 | sig(k+1) | 1]
+        n, col = sim.n_sub, sim._col_now
+        if sim.road_linear:
+            z0, z1 = ext[:, sim._sl_road0_ext], ext[:, sim._sl_road_ext]
+            roads = [(1.0 - j / n) * z0 + (j / n) * z1 for j in range(n)]
+        else:
+            roads = [ext[:, N_JET + N_WHEELS * j:N_JET + N_WHEELS * (j + 1)] for j in range(n)]
+        tail_now, tail_next = ext[:, col:col + N_SIG + 1], ext[:, -1 - N_SIG:]
+        w_ext = w[lay.w.start:]  # rows [w | road | sig | 1]
+        pre = self.pre_sub
+        if pre is None or pre.shape != (sim.k_chunk, n, w.shape[1]):
+            pre = self.pre_sub = np.zeros((sim.k_chunk, n, w.shape[1]))
+        exo = []
+        for j in range(n):
+            tail = tail_next if j == n - 1 else tail_now
+            exo.append(np.hstack((ext[:, :N_JET], roads[j], tail)))
+            np.matmul(exo[-1], w_ext, out=pre[slot0:, j])
+        self._prefold_closed(sim, slot0, ext, np.hstack(exo), w)
+
+    def _prefold_closed(self, sim: TruckSim, slot0: int, ext: np.ndarray, exo: np.ndarray,
+                        w: np.ndarray) -> None:
+        """The folded closed loop for slots ``slot0``…, if the controller has a zone-linear
+        model and the measured pose (sig columns 2–5) is one value over these slots."""
+        self.fold = None
+        model_of = getattr(sim.controller, "zone_linear_model", None)
+        col = sim._col_now
+        poses = np.vstack((ext[:, col + 2:col + N_SIG], ext[:, -1 - N_SIG + 2:-1]))
+        if model_of is None or not (poses == poses[0]).all():
+            return
+        key = (tuple(poses[0].tolist()), w.tobytes() if sim.per_truck else None)
+        fold = self.folds.get(key)
+        if fold is None:
+            meas = np.zeros((1, N_MEAS))
+            meas[0, I_POSE] = poses[0]
+            fold = fold_closed_loop(w, sim.lay_p, model_of(meas), sim.n_sub, sim.lim)
+            if len(self.folds) > 64:  # randomised poses: keep the cache bounded
+                self.folds.clear()
+            self.folds[key] = fold
+        self.fold = fold
+        pre = self.pre_fold
+        if pre is None or pre.shape != (sim.k_chunk, fold.core.shape[1]):
+            pre = self.pre_fold = np.zeros((sim.k_chunk, fold.core.shape[1]))
+        np.matmul(exo, fold.exo, out=pre[slot0:])
+        if self.q is None or self.q.shape[0] != fold.core.shape[0]:
+            self.q = np.zeros(fold.core.shape[0])
 
     def terms(self, v: list[float]) -> list[float]:
         """[5 reward terms | reward] from the output row as a list (reward.py)."""
@@ -80,15 +171,27 @@ def step_one(sim: TruckSim, action: Any, n_clip: int) -> list[float]:
     if n_clip:
         action = np.clip(action, -1.0, 1.0)
     sim.n_clipped[0] = n_clip
-    ext = sim.ext_buf[p, 0]
+    v = None
     if sim.controller is None:
-        w = sim._w_ctrl if not sim.per_truck else sim._w_ctrl[0]
-        out = np.concatenate((sim.out[0, :one.s], action, ext)) @ w
-        sim.out = out2 = out[None]
+        inp = one.inp
+        inp[:one.s] = sim.out[0, :one.s]
+        inp[one.s:] = action
+        out = inp.dot(one.w_xa)  # the method: ~1 µs less call overhead than @ at this size
+        np.add(out, one.pre[p], out=out)
     else:
-        out = substeps_one(sim, np.asarray(action, dtype=np.float64), ext)
-        sim.out = out2 = out[None]
-    v = out.tolist()
+        a = np.asarray(action, dtype=np.float64)
+        # the first call after a reset starts the observer: always the exact path
+        if one.fold is not None and sim.t != sim.k0[0]:
+            v = folded_one(sim, a)
+        if v is None:
+            one.z = None
+            out = substeps_one(sim, a)
+        else:
+            out = sim.out[0]
+    if v is None:
+        sim.out = out[None]
+        v = out.tolist()
+    out2 = sim.out
     t = one.terms(v)
     sim.terms[0] = t
     sim._last_terms = t
@@ -126,46 +229,99 @@ def _summed_plant_map(sim: TruckSim) -> np.ndarray:
     return ws
 
 
-def substeps_one(sim: TruckSim, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
+def folded_one(sim: TruckSim, a: np.ndarray) -> list[float] | None:
+    """The control step from the folded closed loop (:mod:`truck_env.closed_fold`) if all
+    its margins are within ±1: then sets ``sim.out`` and the controller's state and returns
+    the output as a list; otherwise None and nothing changed (the caller runs the exact
+    path)."""
+    one = sim.one
+    fold, q = one.fold, one.q
+    s, n_z = fold.s, fold.n_z
+    row = sim.out[0]
+    if one.z is None:
+        one.z = sim.controller.get_state()[0]
+    q[:s] = row[:s]
+    q[s:s + n_z] = one.z
+    q[s + n_z:-N_WHEELS] = row.take(one.m0 + fold.meas_used)
+    q[-N_WHEELS:] = a
+    q[-N_WHEELS:] *= sim.actuator.residual_scale * sim.lim
+    out = q.dot(fold.core)
+    out += one.pre_fold[sim.p]
+    v = out.tolist()
+    mg = v[fold.margins]
+    if max(mg) > 1.0 or min(mg) < -1.0:
+        return None
+    z = out[fold.z_next]
+    sim.controller.set_state(z[None])
+    one.z = z
+    sim.out = out[None, :fold.n_out]
+    return v
+
+
+def substeps_one(sim: TruckSim, a: np.ndarray) -> np.ndarray:
     """``TruckSim._substeps`` at N = 1: the n plant steps of a control step with the base
     controller called at each, 1-D arrays, the saturation checked in plain Python and the sum
-    base + residual left to the product while no force saturates. Returns the output row."""
+    base + residual left to the product while no force saturates (the residual's and the
+    exogenous inputs' parts precomputed: :meth:`OneTruck.prefold`; the intermediate steps
+    multiply only by the [x⁺ | meas] columns, which is all the controller reads). Returns
+    the output row."""
+    one = sim.one
     s, lim, n = sim.s, sim.lim, sim.n_sub
-    w_plain = sim._w_plant if not sim.per_truck else sim._w_plant[0]
-    w_sum = _summed_plant_map(sim)
     residual = (sim.actuator.residual_scale * lim) * a
-    r = residual.tolist()
-    w = ext[:N_JET]
-    col = sim._col_now
-    tail_now, tail_next = ext[col:col + N_SIG + 1], ext[-1 - N_SIG:]
-    if sim.road_linear:
-        z0, z1 = ext[sim._sl_road0_ext], ext[sim._sl_road_ext]
-        roads = [(1.0 - j / n) * z0 + (j / n) * z1 for j in range(n)]
-    else:
-        roads = [ext[N_JET + N_WHEELS * j:N_JET + N_WHEELS * (j + 1)] for j in range(n)]
-    out = sim.out[0]
-    meas = sim.out[:, sim._sl_meas]
-    sl_meas = sim._sl_meas
+    r0, r1, r2, r3, r4, r5 = residual.tolist()
+    # base b is inside the limit with the residual added iff lo_i <= b_i <= hi_i
+    lo0, lo1, lo2, lo3, lo4, lo5 = -lim - r0, -lim - r1, -lim - r2, -lim - r3, -lim - r4, \
+        -lim - r5
+    hi0, hi1, hi2, hi3, hi4, hi5 = lim - r0, lim - r1, lim - r2, lim - r3, lim - r4, lim - r5
+    pre = one.pre_sub[sim.p]
+    pre_r = pre + residual.dot(one.w_u)  # (n, n_out): exogenous + residual, summed map
+    width = one.width
+    pre_n, pre_rn = pre[:, :width], pre_r[:, :width]
+    # two [x | meas] rows used in turn: the controller reads meas of the current one, its
+    # forces then overwrite the (consumed) first meas entries, so that the current row
+    # starts with the product's input [x | base]; the product writes the other row
+    cur, nxt = one.rows
+    cur_meas, nxt_meas = one.row_meas
+    cur[:] = sim.out[0, :width]
+    inp3 = one.inp_xub
     compute = sim.controller.compute
+    w_xb_n, w_xub_n = one.w_xb_n, one.w_xub_n
+    xb = slice(0, s + N_WHEELS)
+    last = n - 1
     for j in range(n):
-        base = compute(meas)[0]
-        b = base.tolist()
-        tail = tail_next if j == n - 1 else tail_now
-        if all(-lim <= bi + ri <= lim for bi, ri in zip(b, r, strict=True)):
-            out = np.concatenate((out[:s], residual, base, w, roads[j], tail)) @ w_sum
+        base = compute(cur_meas)[0]
+        b0, b1, b2, b3, b4, b5 = base.tolist()
+        if (lo0 <= b0 <= hi0 and lo1 <= b1 <= hi1 and lo2 <= b2 <= hi2 and lo3 <= b3 <= hi3
+                and lo4 <= b4 <= hi4 and lo5 <= b5 <= hi5):
+            cur[s:s + N_WHEELS] = base
+            if j == last:
+                out = cur[xb].dot(one.w_xb)
+                out += pre_r[j]
+                return out
+            np.dot(cur[xb], w_xb_n, out=nxt)
+            nxt += pre_rn[j]
         else:
             u = base + residual
             np.minimum(u, lim, out=u)
             np.maximum(u, -lim, out=u)
-            out = np.concatenate((out[:s], u, base, w, roads[j], tail)) @ w_plain
-        meas = out[None, sl_meas]
-    return out
+            inp3[:s] = cur[:s]
+            inp3[s:s + N_WHEELS] = u
+            inp3[s + N_WHEELS:] = base
+            if j == last:
+                out = inp3.dot(one.w_xub)
+                out += pre[j]
+                return out
+            np.dot(inp3, w_xub_n, out=nxt)
+            nxt += pre_n[j]
+        cur, nxt, cur_meas, nxt_meas = nxt, cur, nxt_meas, cur_meas
+    raise AssertionError("unreachable: the last plant step returns")
 
 
 def info_one(sim: TruckSim, v: list[float] | None = None) -> dict[str, Any]:
-    """Contract 4 for the single truck: Python floats and fresh (6,)/(4,) arrays."""
+    """Contract 4 for the single truck: Python floats and (6,)/(4,) arrays, views of one
+    fresh copy of the output row (so a caller writing into them changes nothing else)."""
     one = sim.one
-    row = sim.out[0]
+    row = sim.out[0].copy()
     if v is None:
         v = row.tolist()
         t = sim.terms[0].tolist()
@@ -177,14 +333,15 @@ def info_one(sim: TruckSim, v: list[float] | None = None) -> dict[str, Any]:
         "heave_m": v[m0], "pitch_rad": v[m0 + 1], "roll_rad": v[m0 + 2],
         "heave_rate_m_s": v[m0 + 3], "pitch_rate_rad_s": v[m0 + 4],
         "roll_rate_rad_s": v[m0 + 5], "vertical_acc_m_s2": v[m0 + I_VERT_ACC],
-        "actuator_force_n": row[sl["actuator_force_n"]].copy(),
-        "base_force_n": row[sl["base_force_n"]].copy(),
-        "stroke_m": row[sl["stroke_m"]].copy(),
-        "stroke_rate_m_s": row[sl["stroke_rate_m_s"]].copy(),
-        "tyre_force_n": row[sl["tyre_force_n"]].copy(),
-        "road_height_m": row[sl["road_height_m"]].copy(),
+        "actuator_force_n": row[sl["actuator_force_n"]],
+        "base_force_n": row[sl["base_force_n"]],
+        "stroke_m": row[sl["stroke_m"]],
+        "stroke_rate_m_s": row[sl["stroke_rate_m_s"]],
+        "tyre_force_n": row[sl["tyre_force_n"]],
+        "road_height_m": row[sl["road_height_m"]],
         "jet_force_n": v[m0 + I_JET_FORCE], "flow_lps": v[m0 + I_FLOW],
-        "pose_rad": row[sl["pose_rad"]].copy(), "n_clipped": int(sim.n_clipped[0]),
-        "reward_terms": dict(zip(REWARD_TERMS, t[:-1], strict=True)),
+        "pose_rad": row[sl["pose_rad"]], "n_clipped": int(sim.n_clipped[0]),
+        "reward_terms": {"heave": t[0], "pitch": t[1], "roll": t[2], "effort": t[3],
+                         "stroke": t[4]},
         "termination": TERMINATIONS[int(sim.code[0])],
     }
