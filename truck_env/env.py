@@ -123,7 +123,8 @@ class FireTruckAttitudeEnv(gym.Env):
         if a.shape != (N_WHEELS,):
             raise ValueError(f"action has shape {a.shape}; expected {(N_WHEELS,)}")
         values = a.tolist()  # 6 numbers: plain Python is cheaper than numpy here
-        if not all(map(math.isfinite, values)):
+        # NaN and ±inf make the sum non-finite (so may huge finite values: checked one by one)
+        if not math.isfinite(sum(values)) and not all(map(math.isfinite, values)):
             raise ValueError(f"action must be finite, got {action!r}")
         n_clip = 0
         if max(values) > 1.0 or min(values) < -1.0:
@@ -131,14 +132,16 @@ class FireTruckAttitudeEnv(gym.Env):
         if sim.one is not None:
             v = step_one(sim, a, n_clip)
             info = self._info(v)
+            reward = sim._last_terms[-1]
         else:
             sim.step(np.asarray(a, dtype=np.float64)[None], clipped=n_clip > 0)
             info = self._info()
+            reward = float(sim.terms[0, -1])
         if self.render_mode == "human":
             self.render()
-        code = int(sim.code[0])
+        code = sim.one.code if sim.one is not None else int(sim.code[0])
         truncated = code == 0 and sim.t - self._k0 >= self._n_steps
-        return sim.obs[0].copy(), float(sim.terms[0, -1]), code > 0, truncated, info
+        return sim.obs[0].copy(), reward, code > 0, truncated, info
 
     def _info(self, v: list[float] | None = None) -> dict[str, Any]:
         info = info_one(self.sim, v) if self.sim.one is not None else self.sim.info_one(0)

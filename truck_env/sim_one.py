@@ -44,6 +44,9 @@ class OneTruck:
         self.s = sim.s
         self.feat0 = lay.feat.start
         self.m0 = lay.meas.start
+        self.n_out = lay.n_out
+        # Python ints of the last step / reset (cheaper than reading the numpy arrays)
+        self.k0, self.n_clip, self.code = 0, 0, 0
         self.sl_margin = lay.margin
         w = sim.spec.reward.weights.tolist()
         self.weights = [-x for x in w]
@@ -87,6 +90,9 @@ class OneTruck:
         s = self.s
         if sim.controller is None:
             w = sim._w_ctrl if not sim.per_truck else sim._w_ctrl[0]
+            # the observation's meas / MEAS_SCALE as extra columns (one cast instead of a
+            # division per step; without sensor noise, which is added before the scaling)
+            w = np.hstack((w, w[:, sim._sl_meas] / MEAS_SCALE))
             self.w_xa = np.ascontiguousarray(w[:s + N_WHEELS])
             pre = self.pre
             if pre is None or pre.shape != (sim.k_chunk, w.shape[1]):
@@ -176,8 +182,9 @@ def step_one(sim: TruckSim, action: Any, n_clip: int) -> list[float]:
         inp = one.inp
         inp[:one.s] = sim.out[0, :one.s]
         inp[one.s:] = action
-        out = inp.dot(one.w_xa)  # the method: ~1 µs less call overhead than @ at this size
-        np.add(out, one.pre[p], out=out)
+        full = inp.dot(one.w_xa)  # the method: ~1 µs less call overhead than @ at this size
+        np.add(full, one.pre[p], out=full)
+        out = full[:one.n_out]
     else:
         a = np.asarray(action, dtype=np.float64)
         # the first call after a reset starts the observer: always the exact path
@@ -195,18 +202,25 @@ def step_one(sim: TruckSim, action: Any, n_clip: int) -> list[float]:
     t = one.terms(v)
     sim.terms[0] = t
     sim._last_terms = t
+    one.n_clip = n_clip
     if max(v[one.sl_margin]) >= 0.0:
         sim._codes(out2[:, one.sl_margin])
         sim._any_code = True
-    elif sim._any_code:
-        sim.code[:] = 0
-        sim._any_code = False
+        one.code = int(sim.code[0])
+    else:
+        if sim._any_code:
+            sim.code[:] = 0
+            sim._any_code = False
+        one.code = 0
     sim.t += 1
     sim.p = p + 1
-    meas = out[sim._sl_meas]
-    if sim.noise_buf is not None:
-        meas = meas + sim.noise_buf[p, 0]
-    np.divide(meas, MEAS_SCALE, out=sim._obs_meas[0])
+    if sim.controller is None and sim.noise_buf is None:
+        sim._obs_meas[0] = full[one.n_out:]
+    else:
+        meas = out[sim._sl_meas]
+        if sim.noise_buf is not None:
+            meas = meas + sim.noise_buf[p, 0]
+        np.divide(meas, MEAS_SCALE, out=sim._obs_meas[0])
     if sim._obs_base is not None:
         np.divide(out[sim._sl_base], sim.lim, out=sim._obs_base[0])
     if sim.prev_buf is not None:
@@ -322,14 +336,16 @@ def info_one(sim: TruckSim, v: list[float] | None = None) -> dict[str, Any]:
     fresh copy of the output row (so a caller writing into them changes nothing else)."""
     one = sim.one
     row = sim.out[0].copy()
-    if v is None:
+    if v is None:  # after a reset
         v = row.tolist()
         t = sim.terms[0].tolist()
+        one.k0, one.n_clip, one.code = int(sim.k0[0]), int(sim.n_clipped[0]), \
+            int(sim.code[0])
     else:
         t = sim._last_terms
     m0, sl = one.m0, one.sl
     return {
-        "time_s": (sim.t - int(sim.k0[0])) * sim.control_dt,
+        "time_s": (sim.t - one.k0) * sim.control_dt,
         "heave_m": v[m0], "pitch_rad": v[m0 + 1], "roll_rad": v[m0 + 2],
         "heave_rate_m_s": v[m0 + 3], "pitch_rate_rad_s": v[m0 + 4],
         "roll_rate_rad_s": v[m0 + 5], "vertical_acc_m_s2": v[m0 + I_VERT_ACC],
@@ -340,8 +356,8 @@ def info_one(sim: TruckSim, v: list[float] | None = None) -> dict[str, Any]:
         "tyre_force_n": row[sl["tyre_force_n"]],
         "road_height_m": row[sl["road_height_m"]],
         "jet_force_n": v[m0 + I_JET_FORCE], "flow_lps": v[m0 + I_FLOW],
-        "pose_rad": row[sl["pose_rad"]], "n_clipped": int(sim.n_clipped[0]),
+        "pose_rad": row[sl["pose_rad"]], "n_clipped": one.n_clip,
         "reward_terms": {"heave": t[0], "pitch": t[1], "roll": t[2], "effort": t[3],
                          "stroke": t[4]},
-        "termination": TERMINATIONS[int(sim.code[0])],
+        "termination": TERMINATIONS[one.code],
     }
