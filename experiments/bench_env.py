@@ -20,6 +20,7 @@ default rows use the exact plant-rate road. All medians are printed again in one
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import statistics
 import sys
@@ -145,6 +146,50 @@ def main() -> None:
     print("\n| case | median env-steps/s | note |\n|---|---:|---|")
     for name, rate, note in rows:
         print(f"| {name} | {rate:,.0f} | {note} |")
+    _ceilings(4096, r, vblas)
+
+
+def _ceilings(n_envs: int, repeats: int, blas_threads: int | None) -> None:
+    """Upper bounds at N trucks from single parts of a step, each timed alone: the one
+    product of the control map (no base), the road refill per step, and the n plant-rate
+    MADRC calls. A target above a ceiling cannot be met without changing that part."""
+    import gymnasium as gym
+    import numpy as np
+
+    from truck_env.blas import BlasThreads
+
+    venv = gym.make_vec("FireTruckAttitude-v0", num_envs=n_envs,
+                        vectorization_mode="vector_entry_point", blas_threads=blas_threads)
+    venv.reset(seed=0)
+    sim = venv.unwrapped.sim
+    ext = sim.ext_buf[0]
+    inp = np.concatenate((sim.out[:, :sim.s], np.zeros((n_envs, 6)),
+                          ext[:, :sim._col_now] if sim.lean else ext), axis=1)
+    idx = np.arange(n_envs)
+    madrc = gym.make_vec("FireTruckAttitude-v0", num_envs=n_envs,
+                         vectorization_mode="vector_entry_point", base_controller="madrc")
+    madrc.reset(seed=0)
+    msim = madrc.unwrapped.sim
+    meas = msim.out[:, msim._sl_meas].copy()
+
+    def timed(fn: Callable[[], object], per: int = 1) -> float:
+        fn()
+        best = math.inf
+        for _ in range(max(repeats, 3)):
+            t0 = time.perf_counter()
+            fn()
+            best = min(best, (time.perf_counter() - t0) / per)
+        return best
+
+    with BlasThreads(blas_threads):
+        t_prod = timed(lambda: inp @ sim._w_ctrl)
+        t_road = timed(lambda: sim._fill_many(idx, 0, sim.k), per=sim.k_chunk)
+        t_ctrl = timed(lambda: [msim.controller.compute(meas) for _ in range(msim.n_sub)])
+    print(f"\n# ceilings at N = {n_envs} (each part alone, best of {max(repeats, 3)}):")
+    for name, t in (("control-map product (no base), one per step", t_prod),
+                    ("input refill (road, jet, pose) per step", t_road),
+                    (f"{msim.n_sub} MADRC calls per step", t_ctrl)):
+        print(f"{name:52s} {t * 1e3:8.2f} ms  -> <= {n_envs / t:>12,.0f} env-steps/s")
 
 
 def _verdict(rate: float, target: float, name: str) -> str:
