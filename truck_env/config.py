@@ -26,6 +26,9 @@ Both envs take the same keyword arguments (unknown ones raise, naming them):
                      boundaries and linear in time in between, folded exactly into the
                      control map; an approximation of the road input, see
                      ``truck_env.fused.ROAD_SAMPLINGS`` and tests/test_env_road_sampling.py)
+``action_layout``    ``"wheels"`` (default: 6 entries, one per strut) or ``"axle_pairs"`` (3,
+                     one per axle, equal on left and right: no roll authority; see
+                     ``truck_env.actuator.ACTION_LAYOUTS``)
 ``render_mode``      None, "rgb_array" or "human"
 ==================== ============================================================================
 
@@ -40,7 +43,12 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from .actuator import DEFAULT_FORCE_LIMIT_N, DEFAULT_RESIDUAL_SCALE, ActuatorParams
+from .actuator import (
+    DEFAULT_FORCE_LIMIT_N,
+    DEFAULT_RESIDUAL_SCALE,
+    ActuatorParams,
+    n_action,
+)
 from .fused import ROAD_SAMPLINGS
 from .observation import DEFAULT_PREVIEW_SCALE_M, ObservationConfig
 from .params import SimulationParams, TruckParams
@@ -81,6 +89,7 @@ class EnvConfig:
     chunk_steps: int | None
     render_mode: str | None
     road_sampling: str = "plant"
+    action_layout: str = "wheels"
 
 
 def build_config(scenario: str | Scenario = DEFAULT_SCENARIO,
@@ -98,13 +107,14 @@ def build_config(scenario: str | Scenario = DEFAULT_SCENARIO,
                  preview_distances_m: tuple[float, ...] = (),
                  preview_scale_m: float = DEFAULT_PREVIEW_SCALE_M,
                  chunk_steps: int | None = None, render_mode: str | None = None,
-                 road_sampling: str = "plant") -> EnvConfig:
+                 road_sampling: str = "plant", action_layout: str = "wheels") -> EnvConfig:
     """Validate the env's keyword arguments into an :class:`EnvConfig`."""
     params = TruckParams() if params is None else params
     if not isinstance(params, TruckParams):
         raise TypeError(f"params must be a TruckParams, got {type(params).__name__}")
     if plant_dt_s is not None:
         params = params.with_changes(sim=SimulationParams(plant_dt_s=float(plant_dt_s)))
+    n_action(action_layout)  # validates
     if road_sampling not in ROAD_SAMPLINGS:
         raise ValueError(f"road_sampling = {road_sampling!r}; allowed: {ROAD_SAMPLINGS}")
     if render_mode not in RENDER_MODES:
@@ -136,7 +146,8 @@ def build_config(scenario: str | Scenario = DEFAULT_SCENARIO,
                                       include_base_force=bool(include_base_force),
                                       preview_distances_m=tuple(preview_distances_m),
                                       preview_scale_m=preview_scale_m),
-        chunk_steps=chunk_steps, render_mode=render_mode, road_sampling=road_sampling)
+        chunk_steps=chunk_steps, render_mode=render_mode, road_sampling=road_sampling,
+        action_layout=action_layout)
 
 
 def make_base_controller(config: EnvConfig, n_envs: int) -> Any:

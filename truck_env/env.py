@@ -40,6 +40,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from .actuator import n_action, per_wheel
 from .config import EnvConfig, build_config_checked, make_base_controller, parse_options
 from .observation import observation_space
 from .params import N_WHEELS
@@ -49,18 +50,28 @@ from .sim import TruckSim
 from .sim_one import info_one, step_one
 
 ACTION_SPACE = spaces.Box(-1.0, 1.0, (N_WHEELS,), dtype=np.float32)
+"""The default action space (``action_layout="wheels"``); :func:`action_space` for any."""
 
 
-def check_action(action: Any, n_envs: int | None = None) -> tuple[np.ndarray, bool]:
-    """(float64 (N, 6) action, whether any entry lies outside [-1, 1]); non-finite values or
-    a wrong shape raise ValueError."""
+def action_space(layout: str) -> spaces.Box:
+    """A new Box(-1, 1, (6,)) or, for ``"axle_pairs"``, Box(-1, 1, (3,)) (truck_env.actuator);
+    new per env, so that seeding one env's action space leaves the others alone."""
+    return spaces.Box(-1.0, 1.0, (n_action(layout),), dtype=np.float32)
+
+
+def check_action(action: Any, n_envs: int | None = None, layout: str = "wheels"
+                 ) -> tuple[np.ndarray, bool]:
+    """(float64 (N, 6) per-strut action, whether any entry lies outside [-1, 1]); non-finite
+    values or a wrong shape (for the layout) raise ValueError."""
     a = np.asarray(action, dtype=np.float64)
-    want = (N_WHEELS,) if n_envs is None else (n_envs, N_WHEELS)
+    n = n_action(layout)
+    want = (n,) if n_envs is None else (n_envs, n)
     if a.shape != want:
         raise ValueError(f"action has shape {a.shape}; expected {want}")
     biggest = float(np.abs(a).max())  # NaN propagates, inf stays inf
     if not math.isfinite(biggest):
         raise ValueError(f"action must be finite, got {action!r}")
+    a = per_wheel(a, layout)
     return (a[None] if n_envs is None else a), biggest > 1.0
 
 
@@ -91,7 +102,8 @@ class FireTruckAttitudeEnv(gym.Env):
         self.render_mode = self.config.render_mode
         self.sim = make_sim(self.config, 1)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.sim.control_dt)}
-        self.action_space = ACTION_SPACE
+        self.action_space = action_space(self.config.action_layout)
+        self._pairs = self.config.action_layout == "axle_pairs"
         self.observation_space = observation_space(self.config.observation,
                                                    self.config.actuator.force_limit_n)
         self._renderer: Any = None
@@ -120,8 +132,10 @@ class FireTruckAttitudeEnv(gym.Env):
         a = action
         if not isinstance(a, np.ndarray) or a.dtype.kind != "f":
             a = np.asarray(action, dtype=np.float64)
-        if a.shape != (N_WHEELS,):
-            raise ValueError(f"action has shape {a.shape}; expected {(N_WHEELS,)}")
+        if a.shape != self.action_space.shape:
+            raise ValueError(f"action has shape {a.shape}; expected {self.action_space.shape}")
+        if self._pairs:  # one entry per axle -> both struts of the axle
+            a = per_wheel(a, "axle_pairs")
         values = a.tolist()  # 6 numbers: plain Python is cheaper than numpy here
         # NaN and ±inf make the sum non-finite (so may huge finite values: checked one by one)
         if not math.isfinite(sum(values)) and not all(map(math.isfinite, values)):
@@ -193,4 +207,4 @@ class FireTruckAttitudeEnv(gym.Env):
             self._figure = None
 
 
-__all__ = ["ACTION_SPACE", "FireTruckAttitudeEnv", "check_action", "make_sim"]
+__all__ = ["ACTION_SPACE", "FireTruckAttitudeEnv", "action_space", "check_action", "make_sim"]

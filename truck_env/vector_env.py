@@ -37,7 +37,7 @@ from gymnasium.vector.utils import batch_space
 
 from .blas import BlasThreads
 from .config import build_config_checked, parse_options
-from .env import ACTION_SPACE, check_action, lookahead_m, make_sim
+from .env import action_space, check_action, lookahead_m, make_sim
 from .observation import observation_space
 from .scenarios import sample_episode
 
@@ -75,8 +75,8 @@ class FireTruckAttitudeVectorEnv(VectorEnv):
         self.render_mode = self.config.render_mode
         self.sim = make_sim(self.config, self.num_envs, max_episode_steps)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.sim.control_dt)}
-        self.single_action_space = ACTION_SPACE
-        self.action_space = batch_space(ACTION_SPACE, self.num_envs)
+        self.single_action_space = action_space(self.config.action_layout)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.single_observation_space = observation_space(
             self.config.observation, self.config.actuator.force_limit_n)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
@@ -138,7 +138,7 @@ class FireTruckAttitudeVectorEnv(VectorEnv):
                                           dict[str, Any]]:
         if not self._started:
             raise RuntimeError("call reset() before step()")
-        a, outside = check_action(actions, self.num_envs)
+        a, outside = check_action(actions, self.num_envs, self.config.action_layout)
         sim = self.sim
         restart = np.flatnonzero(self._autoreset)
         if restart.size:
