@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from truck_env.actuator import n_action
+
 from .envs import ATTITUDE_KEYS, FORCE_KEY, make_native_vec, make_single_env
 from .seeds import HELD_OUT_ROAD_SEEDS
 
@@ -28,12 +30,16 @@ TABLE5_SCENARIOS = ("bump_one_side", "bump_two_sides")
 BAR_IMPROVEMENT = 0.20  # J at least 20 % below MADRC
 BAR_FORCE_RATIO = 1.20  # actuator-force RMS at most 20 % above MADRC
 RECORDED = (*ATTITUDE_KEYS, FORCE_KEY)
+PTP_ROUNDING = 1e-9
+"""A peak-to-peak above MADRC's by less than this fraction of the passive one is rounding, not
+worse (an axle-pair residual leaves the roll exactly MADRC's: equal to ~1e-17 rad)."""
 
 
 class ZeroPolicy:
-    """All-zero action: with a base controller in the env, exactly that baseline."""
+    """All-zero action: with a base controller in the env, exactly that baseline.
+    ``n_actions=None``: the env's action size, set by :func:`rollout` from ``env_kwargs``."""
 
-    def __init__(self, n_actions: int = 6) -> None:
+    def __init__(self, n_actions: int | None = None) -> None:
         self.n_actions = n_actions
 
     def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
@@ -50,6 +56,8 @@ def rollout(policy: Any, env_kwargs: Mapping[str, Any], seeds: Sequence[int],
     ``vectorized``: all seeds in one native batched env (same trajectories as single envs to
     floating-point rounding, ~1e-12 relative); else one single env per seed.
     """
+    if isinstance(policy, ZeroPolicy) and policy.n_actions is None:
+        policy = ZeroPolicy(n_action(env_kwargs.get("action_layout", "wheels")))
     if vectorized:
         return _rollout_vec(policy, env_kwargs, seeds)
     envs = [make_single_env(env_kwargs) for _ in seeds]
@@ -167,7 +175,8 @@ def compare(policy: Any, env_kwargs: Mapping[str, Any], seeds: Sequence[int] = H
         case = {f"{c}_{who}": val[f"ptp_{c}"] for c in ("pitch_rad", "roll_rad")
                 for who, val in (("agent", a), ("madrc", m), ("passive", p))}
         case["force_rms_ratio_vs_madrc"] = a["force_rms_n"] / m["force_rms_n"]
-        ptp_ok &= all(a[f"ptp_{c}"] <= m[f"ptp_{c}"] for c in ("pitch_rad", "roll_rad"))
+        ptp_ok &= all(a[f"ptp_{c}"] <= m[f"ptp_{c}"] + PTP_ROUNDING * p[f"ptp_{c}"]
+                      for c in ("pitch_rad", "roll_rad"))
         out[scen] = case
     out["bump_ptp_not_worse"] = bool(ptp_ok)
     out["meets_bar"] = bool(out["improvement_vs_madrc"] >= BAR_IMPROVEMENT

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
 
@@ -75,6 +76,17 @@ def test_held_out_validation_and_training_seeds_are_disjoint() -> None:
 def test_shipped_configs_validate(algo: str) -> None:
     cfg = load_config(algo)
     assert cfg.env_kwargs["base_controller"] == "madrc" and cfg.n_timesteps > 0
+
+
+def test_shipped_recipe_validates_and_builds_its_env() -> None:
+    """configs/ppo_pairs.yaml, the recipe of the shipped agent: one action per axle."""
+    cfg = load_config("ppo", Path(agent_mod.__file__).parent / "configs" / "ppo_pairs.yaml")
+    assert cfg.env_kwargs["action_layout"] == "axle_pairs"
+    env = gym.make("FireTruckAttitude-v0", **cfg.env_kwargs)
+    assert env.action_space.shape == (3,)
+    shipped = agent_mod.load_pretrained() if agent_mod.pretrained_available() else None
+    if shipped is not None:
+        assert shipped.env_kwargs["action_layout"] == "axle_pairs"
 
 
 def test_config_rejects_unknown_keys() -> None:
