@@ -53,9 +53,6 @@ from .refill import (
     JetPlan,
     RoadBank,
     is_gridded,
-    jet_signals,
-    preview_heights,
-    road_heights,
 )
 from .reward import REWARD_TERMS, RewardWeights
 from .roads import wheel_road_heights_m
@@ -65,6 +62,7 @@ from .sensors import (
     N_LINEAR,
     N_MEAS,
 )
+from .sim_fill import fill_many, preview, signals
 from .sim_info import info_batch, info_row
 from .sim_one import OneTruck
 from .spray import jet_lever_arms
@@ -305,86 +303,14 @@ class TruckSim:
 
     def _signals(self, idx: np.ndarray, t_s: np.ndarray, everyone: bool = False
                  ) -> np.ndarray:
-        """(len(idx), m, 9) [F_jet, flow, δ, γ, α, β, w (3)] at control times t_s.
-        ``everyone``: idx is all trucks; their JetPlan is kept until the next reset."""
-        plan = None
-        if everyone:
-            if self._jet_plan is None:
-                self._jet_plan = JetPlan(self.specs, self._arms, idx)
-            plan = self._jet_plan
-        return jet_signals(self.specs, self._arms, idx, t_s, self.params.boom,
-                           self.params.water.density_kg_m3, plan)
+        return signals(self, idx, t_s, everyone)
 
     def _preview(self, idx: np.ndarray, t_s: np.ndarray) -> np.ndarray:
-        """(len(idx), m, 2P) road heights ahead of the front axle at t_s: left P, right P."""
-        d = np.asarray(self.obs_config.preview_distances_m)
-        s = self.start_m[idx, None] + self.speed[idx, None] * t_s
-        return preview_heights(self.bank, [sp.road if sp is not None else None
-                                           for sp in self.specs], idx, s[..., None] + d)
+        return preview(self, idx, t_s)
 
     def _fill_many(self, idx: np.ndarray, slot0: int, k_start: np.ndarray) -> None:
-        """Precompute trucks' inputs for steps k_start, k_start+1, … into slots slot0 … K−1
-        (all trucks together: see :mod:`truck_env.refill`)."""
-        m = self.k_chunk - slot0
-        if m <= 0 or len(idx) == 0:
-            return
-        ks = np.minimum(k_start[:, None] + np.arange(m), self.n_steps[idx, None] - 1)
-        t_ctrl = ks * self.control_dt  # past an episode's end: clamped, never used
-        # signals at the start (k) and the end (k+1) of each step
-        ks_sig = np.minimum(k_start[:, None] + np.arange(m + 1), self.n_steps[idx, None])
-        everyone = len(idx) == self.n and bool((idx == np.arange(self.n)).all())  # a slice
-        sig_all = self._signals(idx, ks_sig * self.control_dt, everyone)  # (I, m + 1, 9)
-        sig, sig_next = sig_all[:, :m], sig_all[:, 1:]
-        cols = slice(None) if everyone else idx
-        ext = self.ext_buf[slot0:]
-        ext[:, cols, :N_JET] = sig[..., N_SIG:].transpose(1, 0, 2)
-        self._fill_road(idx, t_ctrl, ext, everyone)
-        now = self._col_now
-        ext[:, cols, now:now + N_SIG] = sig[..., :N_SIG].transpose(1, 0, 2)
-        ext[:, cols, -1 - N_SIG:-1] = sig_next[..., :N_SIG].transpose(1, 0, 2)
-        if self.prev_buf is not None:
-            self.prev_buf[slot0:, idx] = self._preview(idx, t_ctrl + self.control_dt
-                                                       ).transpose(1, 0, 2)
-        if self.one is not None:
-            self.one.prefold(self, slot0)
-        if self.noise_buf is not None:
-            for i in idx:
-                rng = self.noise_rngs[i]
-                assert rng is not None
-                self.noise_buf[slot0:, i] = rng.standard_normal((m, N_MEAS)) * self.noise_std
-
-    def _fill_road(self, idx: np.ndarray, t_ctrl: np.ndarray, ext: np.ndarray,
-                   everyone: bool) -> None:
-        """Road under the wheels at every plant step of control times t_ctrl (I, m) into the
-        road columns of ``ext`` (m, N, ·): gridded roads by the bank's uniform-grid path,
-        the others by their profiles (refill.road_heights)."""
-        n, (n_i, m) = self.n_sub, t_ctrl.shape
-        cols = slice(N_JET, N_JET + N_WHEELS * self.n_road)
-        if self.road_linear:  # the boundaries k and k+1 of each step: 2 "sub-steps" of T
-            n, dt = 2, self.control_dt
-        else:
-            dt = self.dt
-        grid = self._gridded[idx]
-        g = np.flatnonzero(grid)
-        if g.size:
-            ig = idx[g]
-            front0 = (self.start_m[ig, None] + self.speed[ig, None] * t_ctrl[g]).T  # (m, G)
-            step = self.speed[ig] * dt
-            if everyone and g.size == n_i:
-                self.bank.plant_grid(ig, front0, step, n, self._offsets, ext[:, :, cols])
-            else:
-                tmp = np.empty((m, g.size, n * N_WHEELS))
-                self.bank.plant_grid(ig, front0, step, n, self._offsets, tmp)
-                ext[:, ig, cols] = tmp
-        other = np.flatnonzero(~grid)
-        if other.size:
-            io = idx[other]
-            t_plant = t_ctrl[other, :, None] + dt * np.arange(n)
-            s = self.start_m[io, None, None] + self.speed[io, None, None] * t_plant
-            roads = [sp.road if sp is not None else None for sp in self.specs]
-            road = road_heights(self.bank, roads, io, self.params.vehicle, s,
-                                np.zeros(io.size, dtype=bool))  # (O, m, n, 6)
-            ext[:, io, cols] = road.reshape(io.size, m, -1).transpose(1, 0, 2)
+        """Precompute trucks' inputs for steps k_start… into slots slot0… (sim_fill)."""
+        fill_many(self, idx, slot0, k_start)
 
     # -------------------------------------------------------------------------------- step
 
