@@ -44,6 +44,9 @@ class ZeroPolicy:
 
     def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        if self.n_actions is None:
+            raise ValueError("ZeroPolicy.n_actions is None: give the action size (6, or 3 "
+                             "for action_layout='axle_pairs'), or use it through rollout()")
         obs = np.asarray(observation)
         shape = (*obs.shape[:-1], self.n_actions)
         return np.zeros(shape, dtype=np.float32), state

@@ -216,7 +216,7 @@ class ADRCController(Controller):
         non-linear fal exponents), for :mod:`truck_env.closed_fold`. F_l·H (MADRC) is linear
         in the measured jet force at a fixed pose."""
         pose = np.asarray(meas, dtype=float)[0, I_POSE]
-        twin = ADRCController(self.params, self.dt_s, 1 + self.n_state + N_MEAS,
+        twin = type(self)(self.params, self.dt_s, 1 + self.n_state + N_MEAS,
                               gains=self.gains, jet_model=self.jet_model, design=self.design,
                               name=self.name)
         az, am, kz, km = probe_linear(twin, pose)

@@ -37,6 +37,9 @@ class Controller:
     name: str = "controller"
     n_state: int = 0
     """Number of internal states per truck."""
+    meas_used_during_call_only: bool = True
+    """``compute`` keeps no reference to ``meas`` (so the env may reuse its rows; Contract 2).
+    A subclass that keeps it must set False."""
 
     def __init__(self, params: TruckParams, dt_s: float, n_envs: int = 1) -> None:
         check_common(params, dt_s, n_envs)

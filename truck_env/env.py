@@ -1,7 +1,8 @@
 """FireTruckAttitude-v0: the Gymnasium env (the batched core :class:`TruckSim` at N = 1).
 
 Action ``Box(-1, 1, (6,), float32)``, one per strut in wheel order (front-left, front-right,
-middle-left, middle-right, rear-left, rear-right):
+middle-left, middle-right, rear-left, rear-right), or with ``action_layout="axle_pairs"``
+``Box(-1, 1, (3,))``, one per axle applied to both its struts (truck_env.actuator):
 
 * no base controller: force command ``U = force_limit_n · a`` (default limit 25 kN ≈ half the
   ≈49 kN static suspension load per wheel);
@@ -9,7 +10,8 @@ middle-left, middle-right, rear-left, rear-right):
   ``U = sat(U_base + residual_scale · force_limit_n · a)`` (default residual_scale 0.2), so an
   all-zero action reproduces the baseline exactly.
 
-Actions outside [-1, 1] are clipped (documented, counted in ``info["n_clipped"]``); a
+Actions outside [-1, 1] are clipped (documented, counted per strut in ``info["n_clipped"]``,
+so an axle-pair entry counts twice); a
 non-finite action raises ``ValueError``. The observation is described in
 :mod:`truck_env.observation`, the reward in :mod:`truck_env.reward`, the keyword arguments and
 reset options in :mod:`truck_env.config`.
@@ -75,15 +77,17 @@ def check_action(action: Any, n_envs: int | None = None, layout: str = "wheels"
     return (a[None] if n_envs is None else a), biggest > 1.0
 
 
-def make_sim(config: EnvConfig, n_envs: int, max_episode_steps: int | None = None) -> TruckSim:
-    """The batched core for a config (shared by the single and the vector env)."""
+def make_sim(config: EnvConfig, n_envs: int, max_episode_steps: int | None = None,
+             single: bool = False) -> TruckSim:
+    """The batched core for a config (shared by the single and the vector env); ``single``:
+    for the single env (its N = 1 fast path, truck_env.sim_one)."""
     dr = config.randomization
     return TruckSim(config.params, n_envs, config.control_dt_s, config.actuator,
                     config.reward_weights, config.termination, config.observation,
                     controller=make_base_controller(config, n_envs),
                     per_truck_plant=dr is not None and dr.sprung_mass_scale is not None,
                     chunk_steps=config.chunk_steps, max_episode_steps=max_episode_steps,
-                    road_sampling=config.road_sampling)
+                    road_sampling=config.road_sampling, single=single)
 
 
 def lookahead_m(config: EnvConfig) -> float:
@@ -100,7 +104,7 @@ class FireTruckAttitudeEnv(gym.Env):
     def __init__(self, **kwargs: Any) -> None:
         self.config = build_config_checked(**kwargs)
         self.render_mode = self.config.render_mode
-        self.sim = make_sim(self.config, 1)
+        self.sim = make_sim(self.config, 1, single=True)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.sim.control_dt)}
         self.action_space = action_space(self.config.action_layout)
         self._pairs = self.config.action_layout == "axle_pairs"

@@ -86,10 +86,12 @@ CHUNK_BUDGET = 200_000
 
 
 def auto_chunk_steps(n_envs: int) -> int:
-    """Chunk length [control steps]: CHUNK_BUDGET / N within [10, 1000], so that refills are
-    rare at small N (at N = 1 one per 10 s episode: a refill costs ~0.3 ms of fixed
-    overhead) and the buffers stay ~120 MB at N = 4096."""
-    return max(10, min(1000, CHUNK_BUDGET // max(n_envs, 1)))
+    """Chunk length [control steps]: 1000 for one truck (one refill per 10 s episode: a refill
+    costs ~0.3 ms of fixed overhead), else CHUNK_BUDGET / N within [10, 200], so that a reset
+    (which fills the rest of the chunk) stays cheap and the buffers ~120 MB at N = 4096."""
+    if n_envs == 1:  # the single env: one refill per default episode
+        return 1000
+    return max(10, min(200, CHUNK_BUDGET // n_envs))
 
 
 class TruckSim:
@@ -97,7 +99,8 @@ class TruckSim:
 
     After :meth:`reset_trucks` or :meth:`step`, ``out`` (N, ·) holds the fused outputs (a
     fresh array every step, never written afterwards), ``obs`` the observations, ``terms``
-    the reward terms and reward, ``code`` the termination codes.
+    the reward terms and reward, ``code`` the termination codes. ``single=True`` (the single
+    env, N = 1) adds the fast path :mod:`truck_env.sim_one` (``self.one``).
     """
 
     def __init__(self, params: TruckParams, n_envs: int, control_dt_s: float,
@@ -105,7 +108,7 @@ class TruckSim:
                  obs_config: ObservationConfig, controller: Any = None,
                  per_truck_plant: bool = False, chunk_steps: int | None = None,
                  max_episode_steps: int | None = None, lean: bool | None = None,
-                 road_sampling: str = "plant") -> None:
+                 road_sampling: str = "plant", single: bool = False) -> None:
         self.params, self.n = params, int(n_envs)
         self.dt = params.sim.plant_dt_s
         self.n_sub = plant_steps_per_control(control_dt_s, self.dt)
@@ -186,7 +189,7 @@ class TruckSim:
         self._any_clipped = False
         self._make_views()
         # the single env's fast path (truck_env.sim_one): N = 1 with the wide product
-        self.one = OneTruck(self) if self.n == 1 and not self.lean else None
+        self.one = OneTruck(self) if single and self.n == 1 and not self.lean else None
         self._last_terms: list[float] = [0.0] * (len(REWARD_TERMS) + 1)
 
     _VIEWS = ("_obs_meas", "_obs_base", "_obs_prev")
@@ -291,6 +294,8 @@ class TruckSim:
             mask = np.zeros(self.n, dtype=bool)
             mask[idx] = True
             self.controller.reset(mask=mask)
+        if self.one is not None:  # its Python copies of the clock, clip count and code
+            self.one.k0, self.one.n_clip, self.one.code = self.t, 0, 0
 
     def _observe_one(self, i: int, out_row: np.ndarray, noise: np.ndarray | None,
                      prev: np.ndarray | None) -> None:

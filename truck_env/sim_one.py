@@ -1,10 +1,15 @@
 """The single env's hot path: :class:`truck_env.sim.TruckSim` at N = 1 with few numpy calls.
 
-Same maps, same inputs, same order of operations as ``TruckSim.step`` (the vector path), but
-with one 1-D product per step and the small derived quantities (reward terms, limit check,
-``info`` scalars) in plain Python: at N = 1 each numpy call costs ~1 µs, more than the
-arithmetic. Results equal the batched path to floating-point rounding of the product (a
-matrix-vector instead of a matrix-matrix product, ~1e-16 relative); tests compare the two.
+Same maps and inputs as ``TruckSim.step`` (the vector path), but with 1-D products and the
+small derived quantities (reward terms, limit check, ``info`` scalars) in plain Python: at
+N = 1 each numpy call costs ~1 µs, more than the arithmetic. The exogenous part of each map
+(road, jet, pose) is multiplied out once per refill (:meth:`OneTruck.prefold`); with a base
+controller a control step is taken from the folded closed loop (:mod:`truck_env.closed_fold`)
+when valid. Results equal the batched path to floating-point rounding (~1e-14 relative: the
+sums run in another order); tests compare the two.
+
+Lifetimes of :class:`OneTruck`'s attributes: layout constants (per sim), maps and
+``pre*`` (per refill), ``z``, ``k0``, ``n_clip``, ``code`` (per step or reset).
 """
 
 from __future__ import annotations
@@ -34,6 +39,8 @@ if TYPE_CHECKING:
     from .sim import TruckSim
 
 _ZERO = np.zeros(1, dtype=np.intp)
+FOLD_CACHE = 4
+"""Folded maps kept per single env (by measured pose; a fixed-pose scenario needs one)."""
 
 
 class OneTruck:
@@ -82,6 +89,16 @@ class OneTruck:
                                      self.m0 + I_STROKE_RATE.stop),
             "tyre_force_n": lay.tyre, "road_height_m": lay.road_last,
             "pose_rad": slice(self.m0 + I_POSE.start, self.m0 + I_POSE.stop)}
+
+    def __getstate__(self) -> dict[str, Any]:
+        # the meas rows must stay views of the work rows (a copy would make them separate
+        # arrays); the fold cache is rebuilt on demand
+        return {k: v for k, v in self.__dict__.items() if k not in ("row_meas", "folds")}
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self.row_meas = tuple(r[None, self.s:] for r in self.rows)
+        self.folds = {}
 
     def prefold(self, sim: TruckSim, slot0: int) -> None:
         """Multiply the precomputed inputs of slots ``slot0``… by the exogenous rows of the
@@ -136,15 +153,21 @@ class OneTruck:
         poses = np.vstack((ext[:, col + 2:col + N_SIG], ext[:, -1 - N_SIG + 2:-1]))
         if model_of is None or not (poses == poses[0]).all():
             return
-        key = (tuple(poses[0].tolist()), w.tobytes() if sim.per_truck else None)
-        fold = self.folds.get(key)
+        key = tuple(poses[0].tolist())
+        fold = None if sim.per_truck else self.folds.get(key)  # per-truck maps change
         if fold is None:
             meas = np.zeros((1, N_MEAS))
             meas[0, I_POSE] = poses[0]
-            fold = fold_closed_loop(w, sim.lay_p, model_of(meas), sim.n_sub, sim.lim)
-            if len(self.folds) > 64:  # randomised poses: keep the cache bounded
-                self.folds.clear()
-            self.folds[key] = fold
+            model = model_of(meas)
+            n_state = getattr(sim.controller, "n_state", None)
+            if model.n_z != n_state:
+                raise ValueError(f"zone_linear_model has {model.n_z} states; the controller's "
+                                 f"n_state is {n_state} (get_state/set_state must match)")
+            fold = fold_closed_loop(w, sim.lay_p, model, sim.n_sub, sim.lim)
+            if not sim.per_truck:
+                if len(self.folds) >= FOLD_CACHE:  # randomised poses: keep it small
+                    self.folds.pop(next(iter(self.folds)))
+                self.folds[key] = fold
         self.fold = fold
         pre = self.pre_fold
         if pre is None or pre.shape != (sim.k_chunk, fold.core.shape[1]):
@@ -299,11 +322,14 @@ def substeps_one(sim: TruckSim, a: np.ndarray) -> np.ndarray:
     cur[:] = sim.out[0, :width]
     inp3 = one.inp_xub
     compute = sim.controller.compute
+    # the rows are overwritten after each call: only controllers that say they do not keep
+    # ``meas`` (Contract 2, ``baselines``) get the row itself, others a copy
+    lends = bool(getattr(sim.controller, "meas_used_during_call_only", False))
     w_xb_n, w_xub_n = one.w_xb_n, one.w_xub_n
     xb = slice(0, s + N_WHEELS)
     last = n - 1
     for j in range(n):
-        base = compute(cur_meas)[0]
+        base = compute(cur_meas if lends else cur_meas.copy())[0]
         b0, b1, b2, b3, b4, b5 = base.tolist()
         if (lo0 <= b0 <= hi0 and lo1 <= b1 <= hi1 and lo2 <= b2 <= hi2 and lo3 <= b3 <= hi3
                 and lo4 <= b4 <= hi4 and lo5 <= b5 <= hi5):
@@ -339,8 +365,6 @@ def info_one(sim: TruckSim, v: list[float] | None = None) -> dict[str, Any]:
     if v is None:  # after a reset
         v = row.tolist()
         t = sim.terms[0].tolist()
-        one.k0, one.n_clip, one.code = int(sim.k0[0]), int(sim.n_clipped[0]), \
-            int(sim.code[0])
     else:
         t = sim._last_terms
     m0, sl = one.m0, one.sl
