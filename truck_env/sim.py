@@ -294,8 +294,9 @@ class TruckSim:
             mask = np.zeros(self.n, dtype=bool)
             mask[idx] = True
             self.controller.reset(mask=mask)
-        if self.one is not None:  # its Python copies of the clock, clip count and code
+        if self.one is not None:  # its Python copies of the clock, clip count, code, terms
             self.one.k0, self.one.n_clip, self.one.code = self.t, 0, 0
+            self._last_terms = [0.0] * (len(REWARD_TERMS) + 1)
 
     def _observe_one(self, i: int, out_row: np.ndarray, noise: np.ndarray | None,
                      prev: np.ndarray | None) -> None:

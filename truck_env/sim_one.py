@@ -222,9 +222,9 @@ def step_one(sim: TruckSim, action: Any, n_clip: int) -> list[float]:
         sim.out = out[None]
         v = out.tolist()
     out2 = sim.out
-    t = one.terms(v)
-    sim.terms[0] = t
-    sim._last_terms = t
+    # the single env's terms live in sim._last_terms (a list: a numpy row costs ~1 µs here);
+    # sim.terms is the batched path's and is written at resets only
+    sim._last_terms = one.terms(v)
     one.n_clip = n_clip
     if max(v[one.sl_margin]) >= 0.0:
         sim._codes(out2[:, one.sl_margin])
@@ -364,9 +364,7 @@ def info_one(sim: TruckSim, v: list[float] | None = None) -> dict[str, Any]:
     row = sim.out[0].copy()
     if v is None:  # after a reset
         v = row.tolist()
-        t = sim.terms[0].tolist()
-    else:
-        t = sim._last_terms
+    t = sim._last_terms
     m0, sl = one.m0, one.sl
     return {
         "time_s": (sim.t - one.k0) * sim.control_dt,
