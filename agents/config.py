@@ -33,14 +33,16 @@ ALGOS = ("ppo", "sac", "td3")
 ZOO_KEYS = frozenset({"n_timesteps", "policy", "n_envs", "normalize", "env_kwargs",
                       "policy_kwargs", "noise_type", "noise_std"})
 TRAINING_KEYS = frozenset({"reward", "eval_freq", "eval_seeds", "checkpoint_freq", "vec_env",
-                           "train_env_kwargs", "train_mix"})
+                           "train_env_kwargs", "train_mix", "symmetry"})
 """``reward``: mapping for :class:`agents.envs.AttitudeCostReward` (or null for the env's own
 reward); ``eval_freq`` / ``checkpoint_freq``: in env steps (summed over the parallel envs);
 ``eval_seeds``: how many of the validation seeds to use; ``vec_env``: ``native`` (the env's
 batched twin through :class:`agents.vec.TruckVecEnv`, default), ``dummy`` or ``subproc``;
 ``train_env_kwargs``: env kwargs for the training envs only (e.g. domain randomisation),
 merged over ``env_kwargs``; ``train_mix``: list of training scenarios drawn per episode (see
-:class:`agents.envs.TrainingRoadSeeds`)."""
+:class:`agents.envs.TrainingRoadSeeds`); ``symmetry``: null (default) or ``mirror`` (PPO only:
+left-right mirror-equivariant action mean and mirror-symmetric observation statistics,
+:mod:`agents.symmetry`)."""
 
 NORMALIZE_KEYS = frozenset({"norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma",
                             "epsilon"})
@@ -48,6 +50,8 @@ REWARD_KEYS = frozenset({"force_weight", "termination_penalty", "reference_seeds
 _SB3_RESERVED = frozenset({"self", "policy", "env", "policy_kwargs", "seed", "tensorboard_log",
                            "verbose", "device", "_init_setup_model", "action_noise"})
 VEC_ENVS = ("native", "dummy", "subproc")
+SYMMETRIES = ("mirror",)
+"""Values of ``symmetry`` besides null (see :mod:`agents.symmetry`)."""
 _ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu", "silu")
 
 
@@ -72,6 +76,7 @@ class TrainConfig:
     eval_seeds: int = 6
     checkpoint_freq: int = 100_000
     vec_env: str = "native"
+    symmetry: str | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The section back as YAML-ready plain values (what a run saves next to its model)."""
@@ -86,6 +91,8 @@ class TrainConfig:
                                "checkpoint_freq": self.checkpoint_freq, "vec_env": self.vec_env}
         if self.noise_type is not None:
             out.update(noise_type=self.noise_type, noise_std=self.noise_std)
+        if self.symmetry is not None:
+            out["symmetry"] = self.symmetry
         out.update(self.algo_kwargs)
         return out
 
@@ -173,6 +180,9 @@ def validate_section(algo: str, section: Mapping[str, Any]) -> TrainConfig:
     for key in ("learning_rate", "clip_range"):
         if isinstance(algo_kwargs.get(key), str):
             parse_schedule(key, algo_kwargs[key])  # fail early on a bad schedule string
+    symmetry = _symmetry(algo, section.get("symmetry"))
+    if symmetry is not None and section.get("policy", "MlpPolicy") != "MlpPolicy":
+        raise ValueError(f"symmetry = {symmetry!r} needs policy: MlpPolicy")
     return TrainConfig(
         algo=algo, n_timesteps=_positive_int("n_timesteps", section.get("n_timesteps", 1)),
         n_envs=_positive_int("n_envs", section.get("n_envs", 1)),
@@ -185,7 +195,18 @@ def validate_section(algo: str, section: Mapping[str, Any]) -> TrainConfig:
         eval_freq=_positive_int("eval_freq", section.get("eval_freq", 50_000)),
         eval_seeds=_positive_int("eval_seeds", section.get("eval_seeds", 6)),
         checkpoint_freq=_positive_int("checkpoint_freq", section.get("checkpoint_freq", 100_000)),
-        vec_env=vec_env)
+        vec_env=vec_env, symmetry=symmetry)
+
+
+def _symmetry(algo: str, value: Any) -> str | None:
+    """The ``symmetry`` key: null or one of :data:`SYMMETRIES` (PPO only)."""
+    if value is None:
+        return None
+    if value not in SYMMETRIES:
+        raise ValueError(f"symmetry = {value!r} must be null or one of {SYMMETRIES}")
+    if algo != "ppo":
+        raise ValueError(f"symmetry = {value!r} is implemented for PPO only, not {algo!r}")
+    return str(value)
 
 
 def load_config(algo: str, path: str | Path | None = None, env_id: str = ENV_ID) -> TrainConfig:

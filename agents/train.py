@@ -137,7 +137,10 @@ def make_callbacks(cfg: TrainConfig, out: Path, env_kwargs: dict[str, Any],
             ValidationCallback()]
 
 
-def build_model(cfg: TrainConfig, venv: Any, seed: int, out: Path, residual: bool) -> Any:
+def build_model(cfg: TrainConfig, venv: Any, seed: int, out: Path, residual: bool,
+                env_kwargs: dict[str, Any] | None = None) -> Any:
+    """The SB3 model for a fresh run (``venv``: the VecNormalize; with ``symmetry: mirror``
+    its statistics are made mirror-symmetric here, ``env_kwargs`` give the obs layout)."""
     from stable_baselines3.common.noise import NormalActionNoise
 
     from .policies import zero_init_residual
@@ -147,8 +150,25 @@ def build_model(cfg: TrainConfig, venv: Any, seed: int, out: Path, residual: boo
     if cfg.noise_type == "normal":
         n = venv.action_space.shape[0]
         kwargs["action_noise"] = NormalActionNoise(np.zeros(n), cfg.noise_std * np.ones(n))
-    model = cls(cfg.policy, venv, seed=seed, tensorboard_log=str(out / "tb"), device="cpu",
-                policy_kwargs=build_policy_kwargs(cfg.policy_kwargs), **kwargs)
+    policy: Any = cfg.policy
+    policy_kwargs = build_policy_kwargs(cfg.policy_kwargs)
+    if cfg.symmetry == "mirror":
+        from .symmetry import (
+            MirrorActorCriticPolicy,
+            mirror_policy_kwargs,
+            observation_mirror_for,
+            symmetrize_normalizer,
+        )
+
+        kw = env_kwargs if env_kwargs is not None else cfg.env_kwargs
+        mirror = observation_mirror_for(kw)
+        normalized = bool(getattr(venv, "norm_obs", False))
+        symmetrize_normalizer(venv, mirror)
+        policy = MirrorActorCriticPolicy
+        policy_kwargs.update(mirror_policy_kwargs(mirror, normalized,
+                                                  kw.get("action_layout", "wheels")))
+    model = cls(policy, venv, seed=seed, tensorboard_log=str(out / "tb"), device="cpu",
+                policy_kwargs=policy_kwargs, **kwargs)
     if residual:
         zero_init_residual(model)
     return model
@@ -216,7 +236,8 @@ def run(args: argparse.Namespace) -> Path:
         print(f"resuming from {ckpt[1]} at step {model.num_timesteps}", flush=True)
     else:
         venv = VecNormalize(venv, **{"gamma": gamma, **cfg.normalize})
-        model = build_model(cfg, venv, args.seed, out, residual=base is not None)
+        model = build_model(cfg, venv, args.seed, out, residual=base is not None,
+                            env_kwargs=env_kwargs)
     save_state()
     remaining = timesteps - model.num_timesteps
     if remaining > 0:
