@@ -1,6 +1,6 @@
-# PPO residual on MADRC with one action per axle (action_layout: axle_pairs): the recipe of
-# the shipped agent. Left and right struts of an axle get the same residual force, so the
-# residual cannot roll the truck and the roll stays MADRC's exactly (tests/
+# PPO residual on MADRC with one action per axle (action_layout: axle_pairs); the shipped
+# agent's recipe adds `symmetry: mirror` (ppo_pairs_mirror.yaml). Left and right struts of an
+# axle get the same residual force, so the residual cannot roll the truck and the roll stays MADRC's exactly (tests/
 # test_env_action_layout.py); everything else as in ppo.yaml (rl-zoo3 layout: one section per
 # env id; every key is checked, see agents/config.py).
 FireTruckAttitude-v0:
