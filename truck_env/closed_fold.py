@@ -79,7 +79,6 @@ class FoldedLoop:
     s: int
     n_z: int
     n_out: int
-    pose: tuple[float, ...]
 
     @property
     def margins(self) -> slice:
@@ -123,7 +122,7 @@ def fold_closed_loop(w_plant: np.ndarray, lay: Layout, model: ZoneLinearModel, n
     keep = np.r_[0:s + n_z, s + n_z + used, s + n_z + N_MEAS:d_core]
     return FoldedLoop(core=np.ascontiguousarray(core[keep]),
                       exo=np.ascontiguousarray(full[d_core:]), meas_used=used, s=s, n_z=n_z,
-                      n_out=n_out, pose=model.pose)
+                      n_out=n_out)
 
 
 __all__ = ["N_EXO", "FoldedLoop", "ZoneLinearModel", "fold_closed_loop"]

@@ -45,14 +45,10 @@ from gymnasium import spaces
 from .actuator import n_action, per_wheel
 from .config import EnvConfig, build_config_checked, make_base_controller, parse_options
 from .observation import observation_space
-from .params import N_WHEELS
 from .render_snapshot import RENDER_AHEAD_M
 from .scenarios import sample_episode
 from .sim import TruckSim
 from .sim_one import info_one, step_one
-
-ACTION_SPACE = spaces.Box(-1.0, 1.0, (N_WHEELS,), dtype=np.float32)
-"""The default action space (``action_layout="wheels"``); :func:`action_space` for any."""
 
 
 def action_space(layout: str) -> spaces.Box:
@@ -211,4 +207,4 @@ class FireTruckAttitudeEnv(gym.Env):
             self._figure = None
 
 
-__all__ = ["ACTION_SPACE", "FireTruckAttitudeEnv", "action_space", "check_action", "make_sim"]
+__all__ = ["FireTruckAttitudeEnv", "action_space", "check_action", "make_sim"]

@@ -78,6 +78,7 @@ class OneTruck:
         self.pre_fold: np.ndarray | None = None  # (K, n_cols) its exogenous part per slot
         self.z: np.ndarray | None = None  # controller state after the last folded step
         self.q: np.ndarray | None = None  # the folded map's input row (reused)
+        self.fold_meas: np.ndarray | None = None  # out-row indices of the meas it reads
         self.row_meas = tuple(r[None, self.s:] for r in self.rows)  # their meas, (1, 31)
         self.w_xb_n: np.ndarray | None = None    # their [x⁺ | meas] columns, contiguous
         self.w_xub_n: np.ndarray | None = None
@@ -169,6 +170,7 @@ class OneTruck:
                     self.folds.pop(next(iter(self.folds)))
                 self.folds[key] = fold
         self.fold = fold
+        self.fold_meas = self.m0 + fold.meas_used  # its measurement entries in the out row
         pre = self.pre_fold
         if pre is None or pre.shape != (sim.k_chunk, fold.core.shape[1]):
             pre = self.pre_fold = np.zeros((sim.k_chunk, fold.core.shape[1]))
@@ -279,7 +281,7 @@ def folded_one(sim: TruckSim, a: np.ndarray) -> list[float] | None:
         one.z = sim.controller.get_state()[0]
     q[:s] = row[:s]
     q[s:s + n_z] = one.z
-    q[s + n_z:-N_WHEELS] = row.take(one.m0 + fold.meas_used)
+    q[s + n_z:-N_WHEELS] = row.take(one.fold_meas)
     q[-N_WHEELS:] = a
     q[-N_WHEELS:] *= sim.actuator.residual_scale * sim.lim
     out = q.dot(fold.core)
