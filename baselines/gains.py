@@ -5,8 +5,14 @@ scalar (used for all three channels) or three numbers. The raw gains of the pape
 eq 33, β_1, β_2 of eq 35) are derived properties, so that the tuning is expressed in
 bandwidths, which is how the nominal values were chosen (``experiments/tune_baselines.py``).
 
-How the nominal values were chosen (``python -m experiments.tune_baselines``: sweep on the
-paper's random-road case, Table 1 truck, 1 ms control step):
+Nominal ADRC-family bandwidths: **fitted to the paper** (``truck_env.calibration.PAPER``,
+``python -m experiments.calibrate``): the control-law bandwidth ω_c per channel on Table 2's
+ADRC column, the observer at ω_o = 6 ω_c, shared by ADRC and MADRC as in the paper. They are
+far lower than a tuning for performance gives; the project's earlier tuning (below) is
+:data:`TUNED_ADRC_BANDWIDTHS`, reachable as controller kwargs.
+
+How the tuned values were chosen (``python -m experiments.tune_baselines``: sweep on the
+paper's random-road case as assumed before the calibration, Table 1 truck, 1 ms step):
 * ω_c = 10 rad/s, ω_o = 60 rad/s (all channels): the lowest mean RMS relative to passive
   among the designs whose linearised closed loop has least damping ≥ 0.1, whose peak
   desired force stays below the 25 kN actuator limit and with ω_o ≥ 3 ω_c (the usual LADRC
@@ -14,13 +20,12 @@ paper's random-road case, Table 1 truck, 1 ms control step):
   (ζ ≈ 0.105 at 35 rad/s) are the wheel-hop modes: cancelling the suspension forces as a
   body disturbance also removes the damper's action on the wheels, so a faster observer
   isolates the body better and damps the wheels less.
-* fal exponents and zones (not swept): the ESO's δ = 0.2 mm / 0.2 mrad is ~10× the observer
-  error seen on the road cases (≈10–30 µm), so the ESO is linear in normal driving and the
-  fal's lower large-error gain acts on transients only (episode start at the static jet
-  offset, pump steps); the control law's position zones δ_1 = 5 mm (heave: the road's heave
-  errors reach ≈5 mm, a smaller zone costs 15 % heave RMS) and 1 mrad (pitch, roll) with
-  α_1 = 0.75 soften the levelling of a large offset (peak force 14 kN instead of 33 kN for
-  LADRC from the 3.7° static roll under the full jet); the rate term is linear (α_2 = 1).
+* fal exponents and zones (not swept, not fitted): the ESO's δ = 0.2 mm / 0.2 mrad is ~10× the
+  observer error seen on the road cases (≈10–30 µm), so the ESO is linear in normal driving
+  and the fal's lower large-error gain acts on transients only (episode start at the static
+  jet offset, pump steps); the control law's position zones δ_1 = 5 mm (heave) and 1 mrad
+  (pitch, roll) with α_1 = 0.75 soften the levelling of a large offset; the rate term is
+  linear (α_2 = 1).
 """
 
 from __future__ import annotations
@@ -31,9 +36,19 @@ from typing import Any
 
 import numpy as np
 
+from truck_env.calibration import PAPER
+
 N_CHANNELS = 3
 CHANNEL_NAMES = ("heave", "pitch", "roll")
 CHANNEL_UNITS = ("m", "rad", "rad")
+
+
+TUNED_ADRC_BANDWIDTHS: dict[str, tuple[float, float, float]] = {
+    "controller_bandwidth_rad_s": (10.0, 10.0, 10.0),
+    "observer_bandwidth_rad_s": (60.0, 60.0, 60.0),
+}
+"""The project's performance tuning of the ADRC family before the calibration (module
+docstring): pass as ``controller_kwargs`` / ``**gains`` to get it."""
 
 
 def _three(owner: str, name: str, value: Any, lo: float = 0.0, lo_open: bool = True,
@@ -94,10 +109,10 @@ class LinearADRCGains(_Gains):
     Control law (eq 35 with fal linear): k_p = ω_c², k_d = 2ζ_c ω_c.
     """
 
-    observer_bandwidth_rad_s: tuple[float, ...] = (60.0, 60.0, 60.0)
-    """ω_o per channel [rad/s]."""
-    controller_bandwidth_rad_s: tuple[float, ...] = (10.0, 10.0, 10.0)
-    """ω_c per channel [rad/s]."""
+    observer_bandwidth_rad_s: tuple[float, ...] = PAPER.observer_bandwidth_rad_s
+    """ω_o per channel [rad/s] (default: fitted to the paper, truck_env.calibration)."""
+    controller_bandwidth_rad_s: tuple[float, ...] = PAPER.controller_bandwidth_rad_s
+    """ω_c per channel [rad/s] (default: fitted to the paper, truck_env.calibration)."""
     controller_damping: tuple[float, ...] = (1.0, 1.0, 1.0)
     """ζ_c per channel [-] (1 = critically damped closed loop of the ideal double integrator)."""
 

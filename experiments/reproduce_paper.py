@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from . import figures, paper_values, report, tables
+from . import figures, paper_cells, paper_values, report, tables
 from .batch import Slot
 from .cases import (
     AGENT_KEY,
@@ -58,8 +58,9 @@ machine, against ≈ 1.4 s for an ADRC block), for the same balancing."""
 class HarnessConfig:
     """What one reproduction run does."""
 
-    seeds: tuple[int, ...] = tuple(range(8))
-    """Road seeds of the random-road case (Table 2); the first also drives the other cases."""
+    seeds: tuple[int, ...] = tuple(range(16))
+    """Road seeds of the random-road case (Table 2): the 16 held-out seeds 0–15
+    (agents.seeds.HELD_OUT_ROAD_SEEDS); the first also drives the other cases."""
     sensitivity_seeds: tuple[int, ...] = tuple(range(4))
     quick: bool = False
     jobs: int = 2
@@ -215,8 +216,8 @@ def make_tables(res: tables.Results, sweeps: Sequence[Sweep],
     limit = stroke_limit_m(facts)
     t5 = tables.table5(res)
     t5 = replace(t5, notes=(*t5.notes, *spraying_at_start(facts)))
-    return [tables.table2(res, limit), tables.table2_text(res), tables.table3(res),
-            t5, tables.all_controllers(res, limit),
+    return [paper_cells.reproduction_table(res), tables.table2(res, limit),
+            tables.table2_text(res), tables.table3(res), t5, tables.all_controllers(res, limit),
             tables.sensitivity(res, [(s.key, s.label, [(v.name, v.x) for v in s.variants])
                                      for s in sweeps])]
 
@@ -326,7 +327,7 @@ def reproduce(cfg: HarnessConfig, out: Path, progress: bool = True,
             print("\n" + report.to_text(t))
     params = facts["scenario_parameters"]
     readme = report.join_markdown(
-        tables.readme_tables(res),
+        [tabs[0]],
         preamble=(f"<!-- written by python -m experiments.reproduce_paper"
                   f"{' --quick' if cfg.quick else ''}; do not edit by hand -->\n"
                   f"{facts['agent']}."), heading="####")
@@ -336,9 +337,13 @@ def reproduce(cfg: HarnessConfig, out: Path, progress: bool = True,
     t_fig = time.perf_counter()
     if cfg.figures:
         figs = make_figures(res, sweeps, out)
+        figs.append(paper_cells.plot_ours_vs_paper(res, out / "paper_vs_ours.png"))
         # Relative to the working directory: the snippet goes into the repository's README.
-        fig = Path(os.path.relpath(out / "fig06a_random_pitch.png", Path.cwd())).as_posix()
-        readme += f"\n![Pitch on the random road, every controller]({fig})\n"
+        for name, alt in (("paper_vs_ours.png", "Every printed cell: ours against the paper"),
+                          ("fig06a_random_pitch.png", "Pitch on the random road, every "
+                                                      "controller")):
+            fig = Path(os.path.relpath(out / name, Path.cwd())).as_posix()
+            readme += f"\n![{alt}]({fig})\n"
         facts["figures"] = [p.name for p in figs]
     facts["figures_time_s"] = time.perf_counter() - t_fig
     (out / "README_tables.md").write_text(readme)
@@ -358,7 +363,7 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                    help="2 road seeds, 1 sensitivity seed, 2 points per sweep (for tests)")
     p.add_argument("--out", type=Path, default=Path("results"), help="output folder")
     p.add_argument("--seeds", type=int, default=None,
-                   help="number of random-road seeds (0..N-1); default 8, quick 2")
+                   help="number of random-road seeds (0..N-1); default 16, quick 2")
     p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
                    help="worker processes (default: min(2, CPUs))")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")

@@ -258,79 +258,7 @@ def sensitivity(res: Results,
                         "at the actuator limit the advantage is lost to saturation.",))
 
 
-def _pm(mean: float, std: float, digits: int) -> str:
-    return f"{mean:.{digits}f} ± {std:.{digits}f}" if std else f"{mean:.{digits}f}"
-
-
-def readme_tables(res: Results) -> list[Table]:
-    """Compact "ours (paper)" versions of Tables 2, 3 and 5 for the README."""
-    d = {"heave": 3, "pitch": 3, "roll": 3}
-    case = "paper_random"
-    t2_rows = []
-    for q in QUANTITIES:
-        ref = res.mean(case, "passive", f"{q}_rms")
-        cells: list[Cell] = [f"{q} RMS [{_unit(q)}]"]
-        for c in _with_agent(res, ("passive", "adrc", "madrc")):
-            m, s = res.mean(case, c, f"{q}_rms"), res.std(case, c, f"{q}_rms")
-            txt = _pm(m, s, d[q])
-            if c != "passive":
-                txt += f" ({-_pct(m, ref):+.1f} %)"
-            paper = pv.TABLE2_RMS.get((q, c))
-            if paper is not None:
-                pr = pv.TABLE2_REDUCTION_PCT.get((q, c))
-                txt += f"; paper {paper:.3f}" + (f" ({-pr:+.2f} %)" if pr else "")
-            cells.append(txt)
-        t2_rows.append(tuple(cells))
-    ctrl2 = [label(c) for c in _with_agent(res, ("passive", "adrc", "madrc"))]
-    n = len(res.summaries(case, "passive"))
-    t2 = Table("readme_table2", f"Table 2 — RMS on the random road (mean ± std over {n} seeds; "
-               "paper values after the semicolon)", ("", *ctrl2), tuple(t2_rows),
-               notes=("Percentages: change against passive, from the means. Angles in degrees "
-                      "(errata 22); spray 0–120 L/s (errata 13).",))
-
-    def p2p_rows(cases: Mapping[str, str], qs: Sequence[str], ctrls: Sequence[str],
-                 paper: Mapping[tuple[str, ...], float]) -> tuple[tuple[Cell, ...], ...]:
-        rows = []
-        ref_c = ctrls[0]
-        for q in qs:
-            for col, case in cases.items():
-                ref = res.mean(case, ref_c, f"{q}_p2p")
-                cells: list[Cell] = [f"{q}{' ' + col.replace('_', ' ') if col else ''} "
-                                     f"[{_unit(q)}]"]
-                for c in _with_agent(res, ctrls):
-                    m = res.mean(case, c, f"{q}_p2p")
-                    pct = _pct(m, ref)
-                    txt = f"{m:.3f}" if c == ref_c or pct is None else (
-                        f"{m:.3f} ({-pct:+.1f} %)")
-                    p = paper.get((q, c) if not col else (q, col, c))
-                    if p is not None:
-                        txt += f"; paper {p:.2f}"
-                    cells.append(txt)
-                rows.append(tuple(cells))
-        return tuple(rows)
-
-    t3 = Table("readme_table3", "Table 3 — peak-to-peak on the sinusoidal road",
-               ("", *(label(c) for c in _with_agent(res, ("conventional", "madrc")))),
-               p2p_rows({"": "paper_sine"}, QUANTITIES, ("conventional", "madrc"),
-                        pv.TABLE3_P2P))
-    t5 = Table("readme_table5", "Table 5 — peak-to-peak over the triangular obstacle, 3.2 km/h",
-               ("", *(label(c) for c in _with_agent(res, ("passive", "madrc")))),
-               p2p_rows(pv.TABLE5_CASES, ("pitch", "roll"), ("passive", "madrc"),
-                        pv.TABLE5_P2P),
-               notes=(*_settle_notes(), *_symmetric_note(res)))
-    return [t2, t3, t5]
-
-
 def _settle_notes() -> tuple[str, ...]:
     """Say from when the obstacle cases' metrics are taken, if not from the start."""
     return tuple(f"{c}: metrics from t = {CASES[c].settle_s:g} s (start-up left out)."
                  for c in pv.TABLE5_CASES.values() if CASES[c].settle_s > 0.0)
-
-
-def _symmetric_note(res: Results) -> tuple[str, ...]:
-    """Say so when the passive truck does not roll on the two-sided obstacle."""
-    if abs(res.mean("bump_two_sides", "passive", "roll_p2p")) >= NEGLIGIBLE:
-        return ()
-    return ("The simulated two-sided obstacle is exactly symmetric, so the passive truck does "
-            "not roll on it and no roll improvement can be given; the paper's 0.55° comes "
-            "from the real test.",)

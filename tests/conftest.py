@@ -3,11 +3,24 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pytest
 
 from truck_env.params import TruckParams, table1_params
+
+ADRC_FAMILY = ("adrc", "madrc", "conventional", "ladrc", "lmadrc")
+
+
+def tuned(name: str) -> dict[str, Any]:
+    """Gain overrides giving controller ``name`` the project's performance tuning
+    (``baselines.gains.TUNED_ADRC_BANDWIDTHS``, ω_c = 10, ω_o = 60 rad/s) instead of the
+    paper-fitted bandwidths (ω_c ≈ 2.3–2.7 rad/s): for tests of laws whose time scale or
+    frequency condition (ω ≪ ω_o) the test fixes, and for pinned outputs."""
+    from baselines.gains import TUNED_ADRC_BANDWIDTHS
+
+    return dict(TUNED_ADRC_BANDWIDTHS) if name in ADRC_FAMILY else {}
 
 
 @pytest.fixture

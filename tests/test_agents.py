@@ -163,8 +163,9 @@ def _eval_return(policy) -> float:
 
 
 def test_short_ppo_run_improves_on_the_untrained_residual() -> None:
-    """Flat road, full jet, passive base: the zero residual leaves the jet's pitch and roll; 12k
-    PPO steps must raise the evaluation return by a third (fails if learning is broken: wrong
+    """Flat road, full jet, passive base: the zero residual leaves the jet's pitch and roll; 30k
+    PPO steps (≈5 s; 62–76 % over training seeds 0, 1 and two learning rates) must raise the
+    evaluation return by a third (fails if learning is broken: wrong
     sign, no gradient, frozen layer). Observation normalisation is off here: on a flat road
     most components are nearly constant, and a running variance near 0 would amplify noise."""
     import torch
@@ -182,7 +183,7 @@ def test_short_ppo_run_improves_on_the_untrained_residual() -> None:
                 policy_kwargs={"net_arch": {"pi": [], "vf": [32]}, "log_std_init": -1.5})
     zero_init_residual(model)
     untrained = _eval_return(agent_mod.ResidualAgent(model, None, "ppo", EASY_KW))
-    model.learn(12_000)
+    model.learn(30_000)
     trained = _eval_return(agent_mod.ResidualAgent(model, None, "ppo", EASY_KW))
     assert trained > untrained + abs(untrained) / 3, (untrained, trained)
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import tuned
 
 import baselines
 from baselines.adrc import allocation_matrix, design_inertias, input_matrix
@@ -72,7 +73,7 @@ def _double_integrator_run(name: str, params: TruckParams, disturbance, n_steps:
 
     Returns times, the true d and the controller's total-disturbance estimate z3.
     """
-    ctrl = baselines.make_controller(name, params, DT_S)
+    ctrl = baselines.make_controller(name, params, DT_S, **tuned(name))
     b = ctrl.B
     y, yd = np.zeros(3), np.zeros(3)
     u_app = np.zeros(6)
@@ -93,7 +94,8 @@ def _double_integrator_run(name: str, params: TruckParams, disturbance, n_steps:
 
 @pytest.mark.parametrize("name", ["adrc", "ladrc"])
 def test_eso_converges_to_constant_disturbance(name: str, params: TruckParams) -> None:
-    """ESO (eq 33): z3 → d for a constant d [m/s², rad/s²] on ÿ = d + S."""
+    """ESO (eq 33): z3 → d for a constant d [m/s², rad/s²] on ÿ = d + S (within 3 s at the
+    tuned ω_o = 60 rad/s)."""
     d0 = np.array([0.4, -0.2, 0.3])
     _, _, z3 = _double_integrator_run(name, params, lambda t: d0, 3000)
     np.testing.assert_allclose(z3[-1], d0, rtol=1e-6)
@@ -101,7 +103,8 @@ def test_eso_converges_to_constant_disturbance(name: str, params: TruckParams) -
 
 @pytest.mark.parametrize("name", ["adrc", "ladrc"])
 def test_eso_tracks_sinusoidal_disturbance(name: str, params: TruckParams) -> None:
-    """A 2 rad/s sinusoid is tracked with an error far below its amplitude (ω ≪ ω_o)."""
+    """A 2 rad/s sinusoid is tracked with an error far below its amplitude (ω ≪ ω_o at the
+    tuned ω_o = 60 rad/s)."""
     amp = np.array([0.4, 0.2, 0.3])
     t, d, z3 = _double_integrator_run(name, params, lambda t: amp * np.sin(2.0 * t), 6000)
     late = t > 2.0

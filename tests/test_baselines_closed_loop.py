@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import tuned
 
 import baselines
 from baselines.closed_loop import bump_case, linearise, paper_random_case, simulate
@@ -19,7 +20,7 @@ ZERO_ERROR = ("adrc", "madrc", "conventional", "ladrc", "lmadrc", "lqr", "lqr_ff
 def _constant_jet_run(name: str, params: TruckParams, duration_s: float = 15.0):
     n = round(duration_s / DT_S)
     force = jet_reaction_force_n(120.0, params.boom.outlet_area_m2)  # ≈4.6 kN at 120 L/s
-    ctrl = baselines.make_controller(name, params, DT_S)
+    ctrl = baselines.make_controller(name, params, DT_S, **tuned(name))
     # from rest without the jet: the pump is switched on at t = 0
     return simulate(ctrl, params, np.zeros((n, 6)), np.full(n, force), x0=np.zeros(18)), force
 
@@ -40,7 +41,8 @@ def test_passive_settles_at_static_solution(params: TruckParams) -> None:
 
 @pytest.mark.parametrize("name", ZERO_ERROR)
 def test_constant_jet_attitude_error_goes_to_zero(name: str, params: TruckParams) -> None:
-    """Integral-like disturbance rejection (ESO z3, LQR integrator): zero steady error."""
+    """Integral-like disturbance rejection (ESO z3, LQR integrator): zero steady error (to
+    1e-5 within 15 s at the tuned bandwidths; any stable gains reach it, later)."""
     res, force = _constant_jet_run(name, params)
     static = np.abs(_static_jet_attitude(params, force))
     final = np.abs(res.attitude[-1, 0])
@@ -60,14 +62,17 @@ def _metrics(res, skip_s: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
 @pytest.fixture(scope="module")
 def road_case_metrics() -> dict:
     """Paper's random road with the sinusoidal jet (from rest, jet 0 at t = 0), and the
-    one-sided bump crossed while spraying 60 L/s steadily (after a warm-up)."""
+    one-sided bump crossed while spraying 60 L/s steadily (after a warm-up), with the tuned
+    ADRC bandwidths (conftest.tuned): the paper-fitted ones (ω_c ≈ 2.5 rad/s) are still
+    levelling the steady jet's roll when the 4 s warm-up ends; the paper's own cases with the
+    fitted gains are covered by tests/test_reproduce.py."""
     p = TruckParams()
     cases = {"random": (paper_random_case(p), 0.0),
              "bump": (bump_case(p, warmup_s=WARMUP_S), WARMUP_S)}
     out = {}
     for case, ((road, jet), skip) in cases.items():
         for name in baselines.CONTROLLERS:
-            ctrl = baselines.make_controller(name, p, DT_S)
+            ctrl = baselines.make_controller(name, p, DT_S, **tuned(name))
             out[case, name] = _metrics(simulate(ctrl, p, road, jet), skip)
     return out
 
@@ -138,5 +143,6 @@ def test_lqr_anti_windup_limits_overshoot(name: str, params: TruckParams) -> Non
         res = simulate(ctrl, params, road, jet)  # starts at the passive static offset
         roll = res.attitude[:, 0, 2]
         assert np.abs(res.force_desired_n).max() > 25_000.0  # it does saturate
-        overshoot[aw] = -roll.min() / roll[0]
+        side = np.sign(roll[0])  # the static roll under the jet, either geometry
+        overshoot[aw] = -(side * roll).min() / abs(roll[0])
     assert overshoot[25_000.0] < 0.1 < overshoot[1e12], overshoot

@@ -15,13 +15,14 @@ import math
 
 import numpy as np
 import pytest
+from conftest import tuned
 
 import baselines
 from baselines.adrc import _channel_constants, adrc_step, observer_start
 from baselines.adrc_floats import compile_float_step
 from baselines.base import BLAS_SERIAL_MNK, PoseCache, matmul_rows
 from baselines.fal import fal, fal_float
-from truck_env.params import table1_params
+from truck_env.params import BoomParams, TruckParams
 from truck_env.sensors import (
     I_ACTUATOR,
     I_ATTITUDE,
@@ -40,6 +41,9 @@ N_STEPS = 30
 N_TRUCKS = 3
 RESET_STEP = 15
 """Truck 1 is reset (mask) just before this step."""
+PINNED_PARAMS = TruckParams(boom=BoomParams(geometry="rear_hinge"))
+"""The truck the pins were made with (the jet geometry of commit ef9b783; the controllers take
+B, H and the LQR gain from it); the ADRC family with the gains of then (conftest.tuned)."""
 NOMINAL_POSE = (1.48, 0.0, 0.35, 0.78)
 """Boom/monitor angles [rad] the sequence varies around."""
 
@@ -77,7 +81,7 @@ def run(name: str, n_trucks: int = N_TRUCKS, truck: int | None = None) -> np.nda
 
     ``truck`` given: a single-truck controller (n_envs = 1) on that truck's column.
     """
-    ctrl = baselines.make_controller(name, table1_params(), DT_S, n_trucks)
+    ctrl = baselines.make_controller(name, PINNED_PARAMS, DT_S, n_trucks, **tuned(name))
     out = np.empty((N_STEPS, n_trucks, 6))
     for k in range(N_STEPS):
         if k == RESET_STEP:
@@ -218,11 +222,11 @@ def test_pose_cache_sees_a_single_changed_pose() -> None:
 
 def test_single_truck_output_buffer_is_reused_batched_is_fresh() -> None:
     """Contract of compute's return value (see ADRCController.compute)."""
-    one = baselines.make_controller("madrc", table1_params(), DT_S, 1)
+    one = baselines.make_controller("madrc", PINNED_PARAMS, DT_S, 1, **tuned("madrc"))
     m = synthetic_meas(0)
     first = one.compute(m[:1])
     kept = first.copy()
     second = one.compute(synthetic_meas(1)[:1])
     assert second is first and not np.array_equal(second, kept)
-    many = baselines.make_controller("madrc", table1_params(), DT_S, 3)
+    many = baselines.make_controller("madrc", PINNED_PARAMS, DT_S, 3, **tuned("madrc"))
     assert many.compute(m) is not many.compute(m)

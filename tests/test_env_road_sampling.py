@@ -118,7 +118,7 @@ def test_control_linear_vector_single_parity_and_bad_value() -> None:
         gym.make(ENV_ID, road_sampling="cubic")
 
 
-@pytest.mark.parametrize("kw", [{}, {"base_controller": "madrc", "force_limit_n": 6000.0},
+@pytest.mark.parametrize("kw", [{}, {"base_controller": "madrc", "force_limit_n": 1500.0},
                                 {"base_controller": "adrc", "actuator_lag_s": 0.01}])
 def test_single_fast_path_equals_batched_core(kw: dict) -> None:
     """The N = 1 fast path (truck_env.sim_one) = TruckSim.step at N = 1: same rewards, obs

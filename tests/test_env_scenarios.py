@@ -64,15 +64,31 @@ def test_iso8608_class_and_speed_kwargs() -> None:
         make_scenario("iso8608", road_class="Z")
 
 
-def test_paper_random_passive_heave_rms_is_close_to_table2() -> None:
-    """Calibration of PAPER_ROAD_CLASS: passive rms heave over 10 s ≈ 2.64 mm (Table 2)."""
-    env = gym.make(ENV_ID, termination={"enabled": ()})
-    rms = []
-    for seed in range(4):
-        env.reset(seed=seed)
-        heave = [env.step(np.zeros(6))[4]["heave_m"] for _ in range(1000)]
-        rms.append(math.sqrt(np.mean(np.square(heave))))
-    assert np.mean(rms) * 1e3 == pytest.approx(2.64, rel=0.15)
+def test_paper_scenarios_default_to_the_calibration_and_keep_the_assumed_values() -> None:
+    """The paper_* and bump_* scenarios take the fitted values unless told otherwise;
+    ``calibration="assumed"`` gives the values used before the fit (issue 12)."""
+    from truck_env.calibration import ASSUMED_V0, PAPER
+
+    sc = make_scenario("paper_random")
+    assert sc.road_kwargs_dict == {"rms_m": PAPER.road_rms_m}
+    assert (sc.flow.max_flow_lps, sc.flow.period_s) == (PAPER.max_flow_lps, PAPER.flow_period_s)
+    old = make_scenario("paper_random", calibration="assumed")
+    assert old.road_kwargs_dict == {"roughness_class": "A"}
+    assert (old.flow.max_flow_lps, old.flow.period_s) == (120.0, 4.0)
+    bump = make_scenario("bump_two_sides").road_kwargs_dict
+    assert (bump["height_m"], bump["length_m"]) == (PAPER.bump_height_m, PAPER.bump_length_m)
+    assert make_scenario("bump_one_side", calibration="assumed").flow.max_flow_lps == 60.0
+    sine = make_scenario("paper_sine").road_kwargs_dict
+    assert (sine["amplitude_m"], sine["wavelength_m"]) == (PAPER.sine_amplitude_m,
+                                                           PAPER.sine_wavelength_m)
+    assert make_scenario("paper_sine", calibration="assumed").road_kwargs_dict[
+        "amplitude_m"] == ASSUMED_V0.sine_amplitude_m
+    # an explicit keyword wins over the calibration
+    assert make_scenario("paper_random", max_flow_lps=10.0).flow.max_flow_lps == 10.0
+    with pytest.raises(ValueError, match="calibration = 'fit'"):
+        make_scenario("paper_random", calibration="fit")
+    with pytest.raises(ValueError, match="at most one of road_class"):
+        make_scenario("paper_random", road_class="B", road_rms_m=0.01)
 
 
 def test_reset_options_override_for_one_episode_only() -> None:
@@ -133,7 +149,7 @@ def test_randomization_draws_within_ranges_and_from_the_seed() -> None:
         spec = spec_of(env)
         assert 5 / 3.6 <= spec.speed_m_s <= 6 / 3.6
         assert isinstance(spec.road, ISO8608Road) and spec.road.roughness_class == "B"
-        assert 10.0 <= spec.flow_scale * 120.0 <= 20.0
+        assert 10.0 <= spec.flow_scale * spec.flow.max_flow_lps <= 20.0
         assert math.radians(70) <= info["pose_rad"][0] <= math.radians(71)
         assert info["pose_rad"][1] == 0.0  # rotation kept from the scenario
         assert 0.95 <= spec.sprung_mass_scale <= 1.05

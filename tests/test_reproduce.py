@@ -54,7 +54,10 @@ def test_rollout_records_a_whole_episode_of_the_real_env() -> None:
     assert traj.time_s[-1] == pytest.approx(10.0)
     assert traj.dt_s == pytest.approx(0.01)
     assert np.all(traj.actuator_force_n == 0.0)  # passive: no actuator force
-    assert traj.flow_lps.max() == pytest.approx(120.0, rel=0.01)  # Fig. 5a, L/s (errata 13)
+    from truck_env.calibration import PAPER
+
+    # Fig. 5a's sinusoid up to the fitted maximum (L/s, errata 13; truck_env.calibration)
+    assert traj.flow_lps.max() == pytest.approx(PAPER.max_flow_lps, rel=0.01)
 
 
 def test_quick_run_writes_every_file(quick_run: tuple[Path, dict[str, Any]]) -> None:
@@ -65,7 +68,8 @@ def test_quick_run_writes_every_file(quick_run: tuple[Path, dict[str, Any]]) -> 
             rows = list(csv.reader(fh))
         assert len(rows) - 1 == len(doc["tables"][key]["rows"])
         assert tuple(rows[0]) == tuple(doc["tables"][key]["rows"][0])
-    assert {"table2_rms_random_road", "table2_madrc_over_adrc", "table3_p2p_sine_road",
+    assert {"reproduction_cells", "table2_rms_random_road", "table2_madrc_over_adrc",
+            "table3_p2p_sine_road",
             "table5_p2p_obstacle", "all_controllers", "sensitivity"} <= set(doc["tables"])
     readme = (out / "README_tables.md").read_text()
     for title in ("Table 2", "Table 3", "Table 5", "All controllers", "Sensitivity",

@@ -81,45 +81,56 @@ def _rot_z(angle: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+GEOMETRIES = ("paper", "rear_hinge")
+
+
 def _independent_vectors(boom: BoomParams, pose: BoomPose) -> tuple[np.ndarray, np.ndarray]:
-    """Nozzle r and reaction f/F_l built with rotation matrices, independently of spray.py:
-    boom = R_z(−γ)·(cosδ, 0, sinδ) (slew clockwise seen from above), water azimuth β + γ
-    clockwise from +y, i.e. R_z(−(β+γ)) applied to (0, cosα, sinα)."""
+    """Nozzle r and reaction f/F_l built with rotation matrices, independently of spray.py.
+
+    ``"rear_hinge"``: hinge at (−d, 0, h), boom = R_z(−γ)·(cosδ, 0, sinδ) (slew clockwise seen
+    from above), water azimuth β + γ clockwise from +y, i.e. R_z(−(β+γ)) applied to
+    (0, cosα, sinα). ``"paper"``: the same boom frame turned by π about z (hinge at (+d, 0, h),
+    boom rearward at γ = 0)."""
     boom_dir = _rot_z(-pose.rotation_rad) @ np.array(
         [math.cos(pose.luffing_rad), 0.0, math.sin(pose.luffing_rad)])
-    r = np.array([-boom.hinge_distance_m, 0.0, boom.hinge_height_m]) + boom.boom_length_m * boom_dir
     water = _rot_z(-(pose.jet_azimuth_rad + pose.rotation_rad)) @ np.array(
         [0.0, math.cos(pose.jet_elevation_rad), math.sin(pose.jet_elevation_rad)])
-    return r, -water
+    turn = _rot_z(math.pi) if boom.geometry == "paper" else np.eye(3)
+    r_boom = turn @ (np.array([-boom.hinge_distance_m, 0.0, 0.0])
+                     + boom.boom_length_m * boom_dir)
+    return r_boom + np.array([0.0, 0.0, boom.hinge_height_m]), -(turn @ water)
 
 
+@pytest.mark.parametrize("geometry", GEOMETRIES)
 @settings(max_examples=60, deadline=None)
 @given(luffing, angles, elevation, angles, st.floats(-2.0, 2.0))
-def test_lever_arms_are_virtual_work_of_r_cross_f(delta, gamma, alpha, beta, height) -> None:
+def test_lever_arms_are_virtual_work_of_r_cross_f(geometry, delta, gamma, alpha, beta,
+                                                  height) -> None:
     """Virtual work of f at r under δZ, δθ (about +y), δφ (about +x): w = [f_z, (r×f)_y,
-    (r×f)_x], checked against np.cross of independently built vectors."""
-    boom = replace(BoomParams(), hinge_height_m=height)
+    (r×f)_x], checked against np.cross of independently built vectors, in both geometries."""
+    boom = replace(BoomParams(geometry=geometry), hinge_height_m=height)
     pose = BoomPose(delta, gamma, alpha, beta)
     r, f = _independent_vectors(boom, pose)
     np.testing.assert_allclose(spray.nozzle_position_m(boom, pose), r, atol=1e-12)
-    np.testing.assert_allclose(spray.reaction_direction(pose), f, atol=1e-15)
+    np.testing.assert_allclose(spray.reaction_direction(boom, pose), f, atol=1e-15)
     m = np.cross(r, f)
     np.testing.assert_allclose(spray.jet_lever_arms(boom, pose), [f[2], m[1], m[0]],
                                atol=1e-12)
     assert np.linalg.norm(f) == pytest.approx(1.0)
 
 
+@pytest.mark.parametrize("geometry", GEOMETRIES)
 @settings(max_examples=40, deadline=None)
 @given(luffing, angles, elevation, angles)
-def test_monitor_turns_with_the_boom(delta, gamma, alpha, beta) -> None:
+def test_monitor_turns_with_the_boom(geometry, delta, gamma, alpha, beta) -> None:
     """Rigid mounting: the angle between the boom's and the jet's horizontal directions does
     not depend on the slew γ (β is the monitor's azimuth relative to the boom)."""
-    boom = BoomParams()
+    boom = BoomParams(geometry=geometry)
 
     def relative_angle(g: float) -> float:
         pose = BoomPose(0.3, g, alpha, beta)  # δ = 0.3 rad: the boom has a horizontal part
-        r = spray.nozzle_position_m(boom, pose) - np.array([-boom.hinge_distance_m, 0, 0])
-        f = -spray.reaction_direction(pose)
+        r = spray.nozzle_position_m(boom, pose) - spray.hinge_position_m(boom)
+        f = -spray.reaction_direction(boom, pose)
         return math.atan2(r[0] * f[1] - r[1] * f[0], r[0] * f[0] + r[1] * f[1])
 
     if math.cos(alpha) > 1e-3:
@@ -142,52 +153,77 @@ def _paper_eq4_eq5(boom: BoomParams, pose: BoomPose) -> tuple[float, float, floa
 
 @settings(max_examples=60, deadline=None)
 @given(luffing, angles, elevation, angles)
-def test_eqs_3_to_5_jet_terms_are_special_cases(delta, gamma, alpha, beta) -> None:
-    """Eqs 3–5 from r × f: heave equals eq 3; pitch equals eq 4 with the overall sign flipped;
-    roll equals eq 5 (errata 15 applied) with the overall sign flipped, except its γ term,
-    whose printed sign would turn the jet against the boom (docs/model.md)."""
-    boom = BoomParams()
+def test_default_geometry_gives_eqs_3_to_5(delta, gamma, alpha, beta) -> None:
+    """The default geometry ("paper") is the one eqs 3–5 imply: heave equals eq 3, pitch eq 4
+    and roll eq 5 (errata 15 applied) for any pose, except the sign of eq 5's γ term, whose
+    printed sign would turn the jet against the boom (docs/model.md, departure 18); at γ = 0
+    (Table 1) exactly eqs 3–5. The "rear_hinge" option negates pitch and roll."""
     pose = BoomPose(delta, gamma, alpha, beta)
-    heave, pitch, roll = _paper_eq4_eq5(boom, pose)
-    arms = spray.jet_lever_arms(boom, pose)
-    lateral = boom.boom_length_m * math.sin(alpha) * math.cos(delta) * math.sin(gamma)
-    np.testing.assert_allclose(arms, [heave, -pitch, -roll + 2 * lateral], atol=1e-12)
-    # at γ = 0 (the paper's Table 1 pose) the roll term is exactly the flipped eq 5
+    heave, pitch, roll = _paper_eq4_eq5(BoomParams(), pose)
+    lateral = BoomParams().boom_length_m * math.sin(alpha) * math.cos(delta) * math.sin(gamma)
+    assert BoomParams().geometry == "paper"
+    np.testing.assert_allclose(spray.jet_lever_arms(BoomParams(), pose),
+                               [heave, pitch, roll - 2 * lateral], atol=1e-12)
+    np.testing.assert_allclose(spray.jet_lever_arms(BoomParams(geometry="rear_hinge"), pose),
+                               [heave, -pitch, -roll + 2 * lateral], atol=1e-12)
     flat = BoomPose(delta, 0.0, alpha, beta)
-    np.testing.assert_allclose(spray.jet_lever_arms(boom, flat)[1:],
-                               -np.asarray(_paper_eq4_eq5(boom, flat)[1:]), atol=1e-12)
+    np.testing.assert_allclose(spray.jet_lever_arms(BoomParams(), flat),
+                               _paper_eq4_eq5(BoomParams(), flat), atol=1e-12)
 
 
-def test_paper_signs_are_our_geometry_turned_by_180_degrees() -> None:
-    """Frame rotation by π about z negates M_x and M_y: with the hinge d *ahead* of the CG and
-    the boom pointing rearwards (r, f turned by π), r × f gives eq 4 and the flipped-γ eq 5."""
-    boom = BoomParams()
+def test_table1_pose_jet_force_per_newton() -> None:
+    """Issue 12's figures: per newton of jet force at the Table 1 pose, eqs 3–5 give
+    (F_z, M_θ, M_φ) = (−sin 20°, cos20° sin45° · 18 sin85° + sin20° (3.12 − 18 cos85°),
+    −cos20° cos45° · 18 sin85°) = (−0.342, +12.445 m, −11.915 m); "rear_hinge" the opposite
+    moments."""
+    a, be, d = math.radians(20.0), math.radians(45.0), math.radians(85.0)
+    expected = np.array([-math.sin(a),
+                         math.cos(a) * math.sin(be) * 18.0 * math.sin(d)
+                         + math.sin(a) * (3.12 - 18.0 * math.cos(d)),
+                         -math.cos(a) * math.cos(be) * 18.0 * math.sin(d)])
+    np.testing.assert_allclose(expected, [-0.342, 12.445, -11.915], atol=5e-4)
+    paper = BoomParams()
+    np.testing.assert_allclose(spray.jet_lever_arms(paper, BoomPose.nominal(paper)), expected,
+                               rtol=1e-12)
+    rear = BoomParams(geometry="rear_hinge")
+    np.testing.assert_allclose(spray.jet_lever_arms(rear, BoomPose.nominal(rear)),
+                               expected * [1.0, -1.0, -1.0], rtol=1e-12)
+
+
+def test_rear_hinge_is_the_paper_boom_turned_by_180_degrees() -> None:
+    """The two geometries differ by turning the boom frame (hinge, boom, monitor) by π about
+    z: the nozzle's x and y and the reaction's horizontal part change sign. The axles do not
+    turn with it, which is why the choice changes the physics."""
     pose = BoomPose(1.2, 0.4, 0.35, 0.8)
-    r, f = _independent_vectors(boom, pose)
-    r_paper, f_paper = _rot_z(math.pi) @ r, _rot_z(math.pi) @ f
-    np.testing.assert_allclose(r_paper[0], boom.hinge_distance_m
-                               - boom.boom_length_m * math.cos(1.2) * math.cos(0.4))
-    m = np.cross(r_paper, f_paper)
-    heave, pitch, roll = _paper_eq4_eq5(boom, pose)
-    lateral = boom.boom_length_m * math.sin(0.35) * math.cos(1.2) * math.sin(0.4)
-    np.testing.assert_allclose([f_paper[2], m[1], m[0]], [heave, pitch, roll - 2 * lateral],
-                               atol=1e-12)
+    paper, rear = BoomParams(), BoomParams(geometry="rear_hinge")
+    turn = _rot_z(math.pi)
+    np.testing.assert_allclose(spray.nozzle_position_m(paper, pose),
+                               turn @ spray.nozzle_position_m(rear, pose), atol=1e-12)
+    np.testing.assert_allclose(spray.reaction_direction(paper, pose),
+                               turn @ spray.reaction_direction(rear, pose), atol=1e-15)
+    np.testing.assert_allclose(spray.hinge_position_m(paper), [3.12, 0.0, 0.0])
+    np.testing.assert_allclose(spray.hinge_position_m(rear), [-3.12, 0.0, 0.0])
+
+
+def test_geometry_is_validated() -> None:
+    with pytest.raises(ValueError, match=r"BoomParams\.geometry = 'front'"):
+        BoomParams(geometry="front")
 
 
 def test_eq30_h_is_eq4_eq5_at_gamma_zero_over_inertias(params: TruckParams) -> None:
     """Eq 30 (H = jet acceleration per newton) is eqs 3–5 at γ = 0 divided by (m_b, I_θ, I_φ):
-    [−sin α/m_b, −(cos α sin β sin δ B + sin α (d − B cos δ))/I_θ, cos α cos β sin δ B/I_φ]
-    in our signs (eq 20's w₂ lacks the arm (d − B cos δ), errata 16)."""
+    [−sin α/m_b, (cos α sin β sin δ B + sin α (d − B cos δ))/I_θ, −cos α cos β sin δ B/I_φ]
+    (eq 20's w₂ lacks the arm (d − B cos δ), errata 16)."""
     b = params.boom
     pose = BoomPose.nominal(b)
-    assert b.rotation_deg == 0.0
+    assert b.rotation_deg == 0.0 and b.geometry == "paper"
     a, be, d = b.jet_elevation_rad, b.jet_azimuth_rad, b.luffing_rad
     m_b, i_t, i_p = body_inertias(params)
     expected = np.array([
         -math.sin(a) / m_b,
-        -(math.cos(a) * math.sin(be) * math.sin(d) * b.boom_length_m
-          + math.sin(a) * (b.hinge_distance_m - b.boom_length_m * math.cos(d))) / i_t,
-        math.cos(a) * math.cos(be) * math.sin(d) * b.boom_length_m / i_p])
+        (math.cos(a) * math.sin(be) * math.sin(d) * b.boom_length_m
+         + math.sin(a) * (b.hinge_distance_m - b.boom_length_m * math.cos(d))) / i_t,
+        -math.cos(a) * math.cos(be) * math.sin(d) * b.boom_length_m / i_p])
     np.testing.assert_allclose(spray.jet_acceleration_gain(params, pose), expected, rtol=1e-12)
     pa = params.with_changes(inertia_model="parallel_axis")
     np.testing.assert_allclose(spray.jet_acceleration_gain(pa, pose),
@@ -218,3 +254,24 @@ def test_nominal_pose_converts_degrees(params: TruckParams) -> None:
     assert pose.jet_elevation_rad == pytest.approx(math.radians(20.0))
     assert pose.jet_azimuth_rad == pytest.approx(math.radians(45.0))
     assert pose.rotation_rad == 0.0
+
+
+@pytest.mark.parametrize(("geometry", "heave_mm"), [("paper", -2.533), ("rear_hinge", -1.806)])
+def test_steady_heave_under_full_jet_depends_on_the_geometry(geometry: str,
+                                                             heave_mm: float) -> None:
+    """Static balance K q = P w under a steady 120 L/s jet at the Table 1 pose: the pitch
+    moment's sign moves the heave through K_Zθ = 2k(b + c − a) ≠ 0 (a − b − c = −0.10 m), so
+    the two geometries sink the body by different amounts (issue 12: −2.533 against −1.806 mm)
+    while the roll is the same up to sign."""
+    from truck_env.plant import N_BODY, N_DOF, stiffness_matrix
+
+    params = TruckParams(boom=BoomParams(geometry=geometry))
+    b = params.boom
+    w = spray.jet_generalised_force(spray.jet_reaction_force_n(120.0, b.outlet_area_m2), b,
+                                    BoomPose.nominal(b))
+    p_w = np.zeros((N_DOF, N_BODY))
+    p_w[:N_BODY] = np.eye(N_BODY)
+    q = np.linalg.solve(stiffness_matrix(params), p_w @ w)
+    assert q[0] * 1e3 == pytest.approx(heave_mm, abs=5e-4)
+    sign = 1.0 if geometry == "rear_hinge" else -1.0
+    assert math.degrees(q[2]) == pytest.approx(sign * 3.7469, abs=1e-3)

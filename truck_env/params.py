@@ -156,20 +156,37 @@ class VehicleParams:
         )
 
 
+JET_GEOMETRIES = ("paper", "rear_hinge")
+"""Where the boom stands on the chassis (``BoomParams.geometry``):
+
+* ``"paper"`` (default): the geometry the paper's eqs 3–5 imply — the boom hinge a distance d
+  *ahead* of the chassis CG and the boom pointing *rearward* at slew γ = 0, the monitor's
+  azimuth β measured from −y towards −x (the frame of the boom turned by 180° about z against
+  ``"rear_hinge"``). Per newton of jet force at the Table 1 pose the generalised force is
+  (F_z, M_θ, M_φ) = (−0.342, +12.445 m, −11.915 m), eqs 3–5 with Table 1.
+* ``"rear_hinge"``: the hinge d *behind* the CG and the boom pointing forward at γ = 0 (the
+  project's geometry before 2026-12-17): (−0.342, −12.445 m, +11.915 m). Not a change of frame:
+  the axles are not fore-aft symmetric (a − b − c = −0.10 m couples heave and pitch), so
+  turning the boom alone by 180° changes the truck's response.
+"""
+
+
 @dataclass(frozen=True)
 class BoomParams:
     """Boom, fire monitor and outlet geometry at the operator's nominal pose (Table 1).
 
-    Body frame: x forward, y left, z up, origin at the chassis CG. The boom hinge (turntable)
-    sits a distance d behind the CG (the JP-series boom rests forward over the cab); at
-    rotation γ = 0 the boom points forward. The monitor's elevation α is measured from the
-    horizontal (water leaves upwards for α > 0); its azimuth β (errata 14) is measured in the
-    horizontal plane from the truck's left (+y) axis towards +x, added to γ. Both γ and β turn
-    clockwise seen from above, so the monitor turns with the boom.
+    Body frame: x forward, y left, z up, origin at the chassis CG. ``geometry`` (see
+    :data:`JET_GEOMETRIES`) says where the hinge (turntable) sits — d ahead of the CG with the
+    boom pointing rearward at rotation γ = 0 (``"paper"``, the default), or d behind it with
+    the boom pointing forward (``"rear_hinge"``). The monitor's elevation α is measured from
+    the horizontal (water leaves upwards for α > 0); its azimuth β (errata 14) is measured in
+    the horizontal plane from the boom frame's lateral axis towards its longitudinal axis,
+    added to γ. Both γ and β turn clockwise seen from above, so the monitor turns with the boom.
     """
 
     hinge_distance_m: float = 3.12
-    """d: boom hinge behind the chassis CG [m]."""
+    """d: distance of the boom hinge from the chassis CG along x [m] (ahead of it for
+    ``geometry="paper"``, behind it for ``"rear_hinge"``)."""
     hinge_height_m: float = 0.0
     """Hinge height above the chassis CG [m]; the paper neglects it (0)."""
     boom_length_m: float = 18.0
@@ -187,9 +204,13 @@ class BoomParams:
     """β: nominal jet azimuth [deg], in [-180, 180] (errata 14)."""
     outlet_area_m2: float = 3.11e-3
     """A_e: monitor outlet area [m²] (Table 1 calls it s, errata 10)."""
+    geometry: str = "paper"
+    """Hinge position and boom direction, one of :data:`JET_GEOMETRIES`."""
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
+        if self.geometry not in JET_GEOMETRIES:
+            raise ValueError(f"{owner}.geometry = {self.geometry!r}; allowed: {JET_GEOMETRIES}")
         for name in ("hinge_distance_m", "boom_length_m", "boom_cg_distance_m",
                      "outlet_area_m2"):
             _check_positive(owner, name, float(getattr(self, name)))
@@ -200,6 +221,12 @@ class BoomParams:
         _check_range(owner, "rotation_deg", self.rotation_deg, -180.0, 180.0)
         _check_range(owner, "jet_elevation_deg", self.jet_elevation_deg, -90.0, 90.0)
         _check_range(owner, "jet_azimuth_deg", self.jet_azimuth_deg, -180.0, 180.0)
+
+    @property
+    def boom_sign(self) -> float:
+        """+1 where the boom points forward at γ = 0 (``"rear_hinge"``), −1 where it points
+        rearward (``"paper"``): the hinge is at x = −sign·d, the boom frame turned by 180°."""
+        return 1.0 if self.geometry == "rear_hinge" else -1.0
 
     @property
     def luffing_rad(self) -> float:

@@ -64,8 +64,9 @@ def body_inertias(params: TruckParams, luffing_rad: float | None = None,
         return m_b, v.pitch_inertia_kgm2, v.roll_inertia_kgm2
     delta = b.luffing_rad if luffing_rad is None else luffing_rad
     gamma = b.rotation_rad if rotation_rad is None else rotation_rad
-    x = -b.hinge_distance_m + b.boom_cg_distance_m * np.cos(delta) * np.cos(gamma)
-    y = -b.boom_cg_distance_m * np.cos(delta) * np.sin(gamma)  # γ clockwise (spray.py)
+    s = b.boom_sign  # hinge at x = −s·d, boom along s·(cos γ, −sin γ) (spray.py)
+    x = s * (-b.hinge_distance_m + b.boom_cg_distance_m * np.cos(delta) * np.cos(gamma))
+    y = -s * b.boom_cg_distance_m * np.cos(delta) * np.sin(gamma)
     z = b.hinge_height_m + b.boom_cg_distance_m * np.sin(delta)
     i_theta = v.pitch_inertia_kgm2 + v.boom_mass_kg * (x * x + z * z)  # about y: x² + z²
     i_phi = v.roll_inertia_kgm2 + v.boom_mass_kg * (y * y + z * z)  # about x: y² + z²

@@ -31,7 +31,13 @@ import numpy as np
 
 from .params import N_WHEELS, TruckParams, _check_range
 from .sensors import I_ACTUATOR, MEAS_SCALE
-from .spray import BoomPose, jet_reaction_force_n, nozzle_position_m, reaction_direction
+from .spray import (
+    BoomPose,
+    hinge_position_m,
+    jet_reaction_force_n,
+    nozzle_position_m,
+    reaction_direction,
+)
 
 SNAPSHOT_KEYS: tuple[str, ...] = (
     "heave_m", "pitch_rad", "roll_rad", "wheel_z_m", "road_height_m", "road_ahead_m",
@@ -267,14 +273,15 @@ class TruckRenderer:
         b = self.params.boom
         pose = BoomPose.nominal(b)
         r = nozzle_position_m(b, pose)
-        jet = -reaction_direction(pose) * JET_ARROW_REF_LENGTH_M
+        jet = -reaction_direction(b, pose) * JET_ARROW_REF_LENGTH_M
         tip = r + jet
         # Margins [m]: 1 m of air round the drawing, 3 m of road visible ahead of the bumper,
         # 1.2 m of ground below the level road (room for exaggerated dips).
         z_hi = CG_HEIGHT_M + max(BODY_TOP_M, r[2], tip[2]) + 1.0
         z_lo = -1.2
-        x_lo = min(x_rear, -b.hinge_distance_m, r[0], tip[0]) - 1.0
-        x_hi = max(x_front + 3.0, r[0] + 1.0, tip[0] + 1.0)
+        hinge_x = float(hinge_position_m(b)[0])
+        x_lo = min(x_rear, hinge_x, r[0], tip[0]) - 1.0
+        x_hi = max(x_front + 3.0, hinge_x + 1.0, r[0] + 1.0, tip[0] + 1.0)
         u_half = max(0.5 * BODY_WIDTH_M, self._half_track + 0.5 * TYRE_WIDTH_M,
                      abs(r[1]), abs(tip[1])) + 1.0
         panel_h = self.height * (1.0 - _HEADER_FRAC - 2 * _GAP_FRAC)
@@ -389,7 +396,7 @@ class TruckRenderer:
         pose = BoomPose(*(float(p) for p in s["pose_rad"]))
         b = self.params.boom
         nozzle = nozzle_position_m(b, pose)
-        water = -reaction_direction(pose)  # the water leaves along −(reaction direction)
+        water = -reaction_direction(b, pose)  # the water leaves along −(reaction direction)
         jet_len = min(self._jet_m_per_n * s["jet_force_n"], JET_ARROW_MAX_LENGTH_M)
         self._draw_side(s, pitch, cg_z, nozzle, water, jet_len)
         self._draw_rear(s, roll, cg_z, nozzle, water, jet_len)
@@ -455,7 +462,7 @@ class TruckRenderer:
             strut.set_data([centre[0], hx[k]], [centre[1], hz[k]])
             strut.set_color(_strut_colour(s["actuator_force_n"][i]))
         (hinge_x, nozzle_x), (hinge_z, nozzle_z) = to_view(
-            [-b.hinge_distance_m, nozzle[0]], [b.hinge_height_m, nozzle[2]])
+            [hinge_position_m(b)[0], nozzle[0]], [b.hinge_height_m, nozzle[2]])
         self._draw_boom("side", hinge_x, hinge_z, nozzle_x, nozzle_z,
                         _rotate(np.asarray(water[0]), np.asarray(water[2]), pitch, 1.0),
                         jet_len)

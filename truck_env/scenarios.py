@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from .calibration import calibration as calibration_values
 from .params import TruckParams, _check_range
 from .profiles import (
     ConstantFlow,
@@ -38,10 +39,8 @@ SEED_HIGH = 2**63 - 1
 """Road and noise seeds are drawn uniformly in [0, SEED_HIGH)."""
 
 PAPER_ROAD_CLASS = "A"
-"""Roughness of the ``paper_random`` white-noise road (our choice; the paper gives no
-amplitude): ISO 8608 class A, Gd(n0) = 16e-6 m³, rms elevation ≈ 4.8 mm. With it the passive
-truck's rms heave over the paper's 10 s run at 10 km/h with the 0–120 L/s sinusoidal jet is
-≈ 2.6 mm, Table 2's 2.64 mm (mean over seeds; checked in tests/test_env_scenarios.py)."""
+"""Roughness class of the ``paper_random`` road before the calibration (``calibration=
+"assumed"``): ISO 8608 class A, Gd(n0) = 16e-6 m³, rms elevation ≈ 4.8 mm."""
 
 
 @dataclass(frozen=True)
@@ -119,70 +118,101 @@ def coerce_dataclass(cls: type, value: Any, name: str) -> Any:
                     f"{type(value).__name__}")
 
 
-def _paper_flow(max_flow_lps: float = 120.0, period_s: float = 4.0) -> SinusoidalFlow:
+def _paper_flow(max_flow_lps: float, period_s: float) -> SinusoidalFlow:
     """Fig. 5a: sinusoidal flow between 0 and the maximum (L/s, errata 13)."""
     return SinusoidalFlow(max_flow_lps=max_flow_lps, period_s=period_s)
 
 
-def paper_random(speed_kmh: float = 10.0, road_class: str = PAPER_ROAD_CLASS,
-                 max_flow_lps: float = 120.0, flow_period_s: float = 4.0,
-                 duration_s: float = 10.0) -> Scenario:
-    """Table 2: white-noise road (Fig. 4, roads.WhiteNoiseRoad of ISO class ``road_class``)
-    at 10 km/h, sinusoidal spray 0–120 L/s (period 4 s), 10 s."""
-    return Scenario("paper_random", "white_noise", (("roughness_class", road_class),),
-                    speed_kmh,
-                    _paper_flow(max_flow_lps, flow_period_s), None, duration_s)
+def _pick(value: float | None, default: float) -> float:
+    """A keyword's value, or the calibration's where the caller left it None."""
+    return default if value is None else value
 
 
-def paper_sine(speed_kmh: float = 10.0, amplitude_m: float = 0.02, wavelength_m: float = 5.0,
-               phase_rad: float = 0.5 * math.pi, max_flow_lps: float = 120.0,
-               flow_period_s: float = 4.0, duration_s: float = 10.0) -> Scenario:
-    """Table 3: sinusoidal road (Fig. 7). The paper gives no amplitude or wavelength: 20 mm,
-    5 m (0.56 Hz at 10 km/h) and the right track a quarter period ahead (roads.SineRoad)."""
-    kw = (("amplitude_m", amplitude_m), ("wavelength_m", wavelength_m),
+def paper_random(speed_kmh: float = 10.0, road_rms_m: float | None = None,
+                 road_class: str | None = None, max_flow_lps: float | None = None,
+                 flow_period_s: float | None = None, duration_s: float = 10.0,
+                 calibration: str = "paper") -> Scenario:
+    """Table 2: white-noise road (Fig. 4, roads.WhiteNoiseRoad) at 10 km/h with the sinusoidal
+    spray (Fig. 5a), 10 s. Left None, the road's rms elevation, the spray maximum and period
+    come from ``calibration`` (:mod:`truck_env.calibration`: fitted to Table 2's passive column
+    by default, ``"assumed"`` for the values before the fit: ISO class A, 120 L/s, 4 s).
+    ``road_class`` (an ISO 8608 class) replaces the rms elevation."""
+    cal = calibration_values(calibration)
+    if road_class is not None and road_rms_m is not None:
+        raise ValueError(f"paper_random: give at most one of road_class = {road_class!r} and "
+                         f"road_rms_m = {road_rms_m!r}")
+    if road_class is None and road_rms_m is None and calibration == "assumed":
+        road_class = PAPER_ROAD_CLASS
+    road = ((("roughness_class", road_class),) if road_class is not None
+            else (("rms_m", _pick(road_rms_m, cal.road_rms_m)),))
+    return Scenario("paper_random", "white_noise", road, speed_kmh,
+                    _paper_flow(_pick(max_flow_lps, cal.max_flow_lps),
+                                _pick(flow_period_s, cal.flow_period_s)), None, duration_s)
+
+
+def paper_sine(speed_kmh: float = 10.0, amplitude_m: float | None = None,
+               wavelength_m: float | None = None, phase_rad: float = 0.5 * math.pi,
+               max_flow_lps: float | None = None, flow_period_s: float | None = None,
+               duration_s: float = 10.0, calibration: str = "paper") -> Scenario:
+    """Table 3: sinusoidal road (Fig. 7), the right track a quarter period ahead
+    (roads.SineRoad). The paper gives no amplitude or wavelength; left None they and the spray
+    come from ``calibration`` (the amplitude and wavelength are a stated rule, not a fit:
+    ``docs/model.md`` section 10)."""
+    cal = calibration_values(calibration)
+    kw = (("amplitude_m", _pick(amplitude_m, cal.sine_amplitude_m)),
+          ("wavelength_m", _pick(wavelength_m, cal.sine_wavelength_m)),
           ("phase_rad", phase_rad))
     return Scenario("paper_sine", "sine", kw, speed_kmh,
-                    _paper_flow(max_flow_lps, flow_period_s), None, duration_s)
+                    _paper_flow(_pick(max_flow_lps, cal.max_flow_lps),
+                                _pick(flow_period_s, cal.flow_period_s)), None, duration_s)
 
 
-def _bump(name: str, side: str, speed_kmh: float, height_m: float, length_m: float,
-          start_m: float, max_flow_lps: float, flow_period_s: float,
-          duration_s: float) -> Scenario:
-    kw = (("height_m", height_m), ("length_m", length_m), ("start_m", start_m),
+def _bump(name: str, side: str, speed_kmh: float, height_m: float | None,
+          length_m: float | None, start_m: float, max_flow_lps: float | None,
+          flow_period_s: float | None, duration_s: float, calibration: str) -> Scenario:
+    cal = calibration_values(calibration)
+    kw = (("height_m", _pick(height_m, cal.bump_height_m)),
+          ("length_m", _pick(length_m, cal.bump_length_m)), ("start_m", start_m),
           ("side", side))
-    return Scenario(name, "bump", kw, speed_kmh, _paper_flow(max_flow_lps, flow_period_s),
-                    None, duration_s)
+    return Scenario(name, "bump", kw, speed_kmh,
+                    _paper_flow(_pick(max_flow_lps, cal.bump_max_flow_lps),
+                                _pick(flow_period_s, cal.flow_period_s)), None, duration_s)
 
 
-def bump_one_side(speed_kmh: float = 3.2, height_m: float = 0.05, length_m: float = 0.5,
-                  start_m: float = 1.0, max_flow_lps: float = 60.0, flow_period_s: float = 4.0,
-                  duration_s: float = 10.0) -> Scenario:
-    """Table 5, one side: triangular obstacle (Fig. 12) under the left wheels at 3.2 km/h while
-    spraying. Obstacle size (roads.TriangleBump: 50 mm × 0.5 m) and the spray, the paper's
-    sinusoidal flow at half its maximum (0–60 L/s: at 120 L/s the passive truck's front-left
-    strut would rest on its stop), are our assumptions; the varying jet also excites roll in
-    the two-sided case, as the test's real truck was. The obstacle starts 1 m ahead so that
-    the rear axle is over it by t ≈ 8.8 s."""
+def bump_one_side(speed_kmh: float = 3.2, height_m: float | None = None,
+                  length_m: float | None = None, start_m: float = 1.0,
+                  max_flow_lps: float | None = None, flow_period_s: float | None = None,
+                  duration_s: float = 10.0, calibration: str = "paper") -> Scenario:
+    """Table 5, one side: triangular obstacle (Fig. 12, roads.TriangleBump) under the left
+    wheels at 3.2 km/h while spraying. Left None, the obstacle's height and length and the
+    spray (sinusoidal, 0 to its maximum) come from ``calibration`` (fitted to Table 5's passive
+    rows by default; ``"assumed"``: 50 mm × 0.5 m, 0–60 L/s). The obstacle starts 1 m ahead so
+    that the rear axle is over it by t ≈ 8.8 s."""
     return _bump("bump_one_side", "left", speed_kmh, height_m, length_m, start_m,
-                 max_flow_lps, flow_period_s, duration_s)
+                 max_flow_lps, flow_period_s, duration_s, calibration)
 
 
-def bump_two_sides(speed_kmh: float = 3.2, height_m: float = 0.05, length_m: float = 0.5,
-                   start_m: float = 1.0, max_flow_lps: float = 60.0, flow_period_s: float = 4.0,
-                   duration_s: float = 10.0) -> Scenario:
+def bump_two_sides(speed_kmh: float = 3.2, height_m: float | None = None,
+                   length_m: float | None = None, start_m: float = 1.0,
+                   max_flow_lps: float | None = None, flow_period_s: float | None = None,
+                   duration_s: float = 10.0, calibration: str = "paper") -> Scenario:
     """Table 5, two sides: the same obstacle under both tracks, the same spray."""
     return _bump("bump_two_sides", "both", speed_kmh, height_m, length_m, start_m,
-                 max_flow_lps, flow_period_s, duration_s)
+                 max_flow_lps, flow_period_s, duration_s, calibration)
 
 
-def iso8608(road_class: str = "C", speed_kmh: float = 10.0, max_flow_lps: float = 120.0,
-            flow_period_s: float = 4.0, duration_s: float = 10.0) -> Scenario:
-    """ISO 8608 random road of a class A–H (roads.ISO8608Road) at a chosen speed, paper spray."""
+def iso8608(road_class: str = "C", speed_kmh: float = 10.0, max_flow_lps: float | None = None,
+            flow_period_s: float | None = None, duration_s: float = 10.0,
+            calibration: str = "paper") -> Scenario:
+    """ISO 8608 random road of a class A–H (roads.ISO8608Road) at a chosen speed, with the
+    paper's spray (its maximum and period from ``calibration`` where left None)."""
     if road_class not in ISO8608_GD_N0_M3:
         raise ValueError(f"iso8608: road_class = {road_class!r}; allowed: "
                          f"{tuple(ISO8608_GD_N0_M3)}")
+    cal = calibration_values(calibration)
     return Scenario("iso8608", "iso8608", (("roughness_class", road_class),), speed_kmh,
-                    _paper_flow(max_flow_lps, flow_period_s), None, duration_s)
+                    _paper_flow(_pick(max_flow_lps, cal.max_flow_lps),
+                                _pick(flow_period_s, cal.flow_period_s)), None, duration_s)
 
 
 def monitor_sweep(speed_kmh: float = 5.0, flow_lps: float = 60.0, amplitude_deg: float = 90.0,

@@ -5,11 +5,14 @@ says 0–120 L/min, which gives F ≈ 1.3 N at A_e = 3.11e-3 m² and cannot dist
 the introduction's 30–120 L/s gives kilonewtons, which is what a fire monitor produces and
 what the fire service's nozzle-reaction rule predicts (errata 13; ``docs/model.md``).
 
-Geometry (body frame of :mod:`truck_env.plant`: x forward, y left, z up, origin chassis CG):
-nozzle ``r = (−d + B cosδ cosγ, −B cosδ sinγ, h_hinge + B sinδ)``; water leaves along
-``u = (cosα sin(β+γ), cosα cos(β+γ), sinα)``. The slew γ and the azimuth β turn the same way
-(clockwise seen from above: β from +y towards +x, γ from +x towards −y), so the monitor turns
-with the boom and ``β + γ`` is the water's azimuth in the body frame. The reaction force on
+Geometry (body frame of :mod:`truck_env.plant`: x forward, y left, z up, origin chassis CG),
+with ``s = BoomParams.boom_sign`` (−1 for the default ``geometry="paper"``: hinge d ahead of
+the CG, boom rearward at γ = 0; +1 for ``"rear_hinge"``: hinge d behind, boom forward):
+nozzle ``r = (−s d + s B cosδ cosγ, −s B cosδ sinγ, h_hinge + B sinδ)``; water leaves along
+``u = (s cosα sin(β+γ), s cosα cos(β+γ), sinα)``. The slew γ and the azimuth β turn the same
+way (clockwise seen from above), so the monitor turns with the boom and ``β + γ`` is the
+water's azimuth in the boom's frame. With ``s = −1`` the pitch and roll terms are exactly those
+of eqs 4–5 (errata 15–16 applied). The reaction force on
 the truck is ``f = −F_l u`` (it points against the water, eq 1). Its generalised force on the
 body is ``w = [f_z, (r × f)_y, (r × f)_x]`` for (heave, pitch, roll), by virtual work with the
 plant's pitch-nose-down / roll-left-up convention. Eqs 3–5 and 30 are special cases (see tests).
@@ -60,21 +63,28 @@ class BoomPose:
                    boom.jet_azimuth_rad)
 
 
+def hinge_position_m(boom: BoomParams) -> np.ndarray:
+    """Boom hinge (turntable) position (3,) in the body frame [m]: x = −s·d."""
+    return np.array([-boom.boom_sign * boom.hinge_distance_m, 0.0, boom.hinge_height_m])
+
+
 def nozzle_position_m(boom: BoomParams, pose: BoomPose) -> np.ndarray:
     """Nozzle position r (…, 3) in the body frame [m]."""
     cd, sd = np.cos(pose.luffing_rad), np.sin(pose.luffing_rad)
     cg, sg = np.cos(pose.rotation_rad), np.sin(pose.rotation_rad)
-    length = boom.boom_length_m
-    return np.stack(np.broadcast_arrays(-boom.hinge_distance_m + length * cd * cg,
-                                        -length * cd * sg,  # γ clockwise, like β
+    length, s = boom.boom_length_m, boom.boom_sign
+    return np.stack(np.broadcast_arrays(s * (-boom.hinge_distance_m + length * cd * cg),
+                                        -s * length * cd * sg,  # γ clockwise, like β
                                         boom.hinge_height_m + length * sd), axis=-1)
 
 
-def reaction_direction(pose: BoomPose) -> np.ndarray:
+def reaction_direction(boom: BoomParams, pose: BoomPose) -> np.ndarray:
     """Unit vector (…, 3) of the reaction force on the truck (opposite to the water)."""
     ca, sa = np.cos(pose.jet_elevation_rad), np.sin(pose.jet_elevation_rad)
     psi = np.add(pose.jet_azimuth_rad, pose.rotation_rad)
-    return -np.stack(np.broadcast_arrays(ca * np.sin(psi), ca * np.cos(psi), sa), axis=-1)
+    s = boom.boom_sign
+    return -np.stack(np.broadcast_arrays(s * ca * np.sin(psi), s * ca * np.cos(psi), sa),
+                     axis=-1)
 
 
 def jet_lever_arms(boom: BoomParams, pose: BoomPose) -> np.ndarray:
@@ -83,7 +93,7 @@ def jet_lever_arms(boom: BoomParams, pose: BoomPose) -> np.ndarray:
     Heave component f_z; pitch (r × f)_y = z f_x − x f_z; roll (r × f)_x = y f_z − z f_y.
     """
     r = nozzle_position_m(boom, pose)
-    f = reaction_direction(pose)
+    f = reaction_direction(boom, pose)
     x, y, z = r[..., 0], r[..., 1], r[..., 2]
     fx, fy, fz = f[..., 0], f[..., 1], f[..., 2]
     return np.stack([fz, z * fx - x * fz, y * fz - z * fy], axis=-1)
