@@ -1,28 +1,28 @@
-"""A trained agent as a policy with the baselines' interface (Contract 3), and its files.
+"""An SB3 agent as a policy with the baselines' interface (Contract 3), and its files.
 
-A saved agent is three files sharing a stem: ``<stem>.zip`` (the SB3 model), ``<stem>.pkl``
-(the observation statistics of the VecNormalize it was trained with, as a dict of arrays) and
-``<stem>.json`` (algorithm, the env kwargs the agent expects, how it was trained, its
-results). :class:`ResidualAgent` applies the saved observation normalisation itself, so it
-takes the raw observation of an env built with
-``gymnasium.make("FireTruckAttitude-v0", **agent.env_kwargs)``.
+A saved agent is a stem with three files: ``<stem>.zip`` (the SB3 model, for fine-tuning and
+stochastic actions), ``<stem>.npz`` (the exported actor and the observation statistics of the
+VecNormalize it was trained with) and ``<stem>.json`` (algorithm, env kwargs, how it was
+trained, its results, and the ``"policy"`` section of :mod:`agents.numpy_policy`).
+:func:`agents.numpy_policy.load_policy` runs the npz + json alone, without torch;
+:func:`load_agent` loads the SB3 model (needs the ``[rl]`` extra).
+
+Trust boundary: the npz and json are data, read without pickle. The SB3 ``.zip`` is not:
+SB3 deserialises parts of it with cloudpickle, so loading a zip can run code; load only zips
+you trust (``agents/README.md``).
 """
 
 from __future__ import annotations
 
 import json
-import pickle
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .config import algo_class
-
-PRETRAINED_DIR = Path(__file__).resolve().parent / "pretrained"
-PRETRAINED_STEM = "residual_madrc"
-"""Stem of the shipped agent's files in :data:`PRETRAINED_DIR`."""
+from ._deps import require_rl
+from .files import write_atomic, write_json_atomic
+from .numpy_policy import NumpyPolicy, ObsNormalizer, read_metadata, read_normalizer, stem_of
 
 # Inference needs no schedules; rl-zoo3 passes the same overrides when it loads a model.
 _INFERENCE_OBJECTS = {"learning_rate": 0.0, "lr_schedule": lambda _: 0.0,
@@ -33,12 +33,13 @@ class ResidualAgent:
     """SB3 model + observation normaliser + the env kwargs it was trained for.
 
     ``predict(observation, state=None, episode_start=None, deterministic=True)`` accepts one
-    observation or a batch and returns the action(s) in [-1, 1]^6 (the residual when
-    ``env_kwargs["base_controller"]`` names a baseline). Attributes: ``algo``, ``env_kwargs``
-    (dict for ``gymnasium.make``), ``metadata`` (the JSON), ``model`` (SB3), ``obs_normalizer``.
+    observation or a batch and returns the action(s) in the env's action space (the residual
+    when ``env_kwargs["base_controller"]`` names a baseline). Attributes: ``algo``,
+    ``env_kwargs`` (dict for ``gymnasium.make``), ``metadata`` (the JSON), ``model`` (SB3),
+    ``obs_normalizer``.
     """
 
-    def __init__(self, model: Any, obs_normalizer: Any | None, algo: str,
+    def __init__(self, model: Any, obs_normalizer: ObsNormalizer | None, algo: str,
                  env_kwargs: dict[str, Any], metadata: dict[str, Any] | None = None) -> None:
         self.model = model
         self.obs_normalizer = obs_normalizer
@@ -63,54 +64,23 @@ class ResidualAgent:
                                            deterministic=deterministic)
         return action, state
 
+    def to_numpy(self, check: bool = True) -> NumpyPolicy:
+        """The torch-free policy (:func:`agents.export.export_policy`)."""
+        from .export import export_policy
+
+        return export_policy(self.model, self.obs_normalizer, self.algo, self.env_kwargs,
+                             self.metadata, check=check)
+
     def save(self, stem: str | Path, **extra_metadata: Any) -> Path:
-        """Write ``<stem>.zip``, ``<stem>.pkl``, ``<stem>.json``; returns the zip's path."""
-        stem = Path(stem)
+        """Write ``<stem>.zip`` (SB3), ``<stem>.npz`` and ``<stem>.json``, each atomically
+        (temporary file + rename); returns the zip's path."""
+        stem = stem_of(stem)
         stem.parent.mkdir(parents=True, exist_ok=True)
-        self.model.save(stem.with_suffix(".zip"))
-        if self.obs_normalizer is not None:
-            self.obs_normalizer.save(stem.with_suffix(".pkl"))
-        meta = {**self.metadata, **extra_metadata, "algo": self.algo,
-                "env_kwargs": self.env_kwargs}
-        stem.with_suffix(".json").write_text(json.dumps(meta, indent=2, default=_jsonable)
-                                             + "\n", encoding="utf-8")
+        save_sb3_model(self.model, stem.with_suffix(".zip"))
+        policy = self.to_numpy()
+        policy.metadata.update(extra_metadata)
+        policy.save(stem)
         return stem.with_suffix(".zip")
-
-
-@dataclass(frozen=True)
-class ObsNormalizer:
-    """VecNormalize's observation statistics, frozen: ``clip((obs − mean)/sqrt(var + ε), ±clip)``
-    (the same formula as ``VecNormalize.normalize_obs``, hence the same actions)."""
-
-    mean: np.ndarray
-    var: np.ndarray
-    clip_obs: float
-    epsilon: float
-
-    @classmethod
-    def from_vecnormalize(cls, vecnorm: Any) -> ObsNormalizer | None:
-        if not vecnorm.norm_obs:
-            return None
-        return cls(mean=np.array(vecnorm.obs_rms.mean, dtype=np.float64),
-                   var=np.array(vecnorm.obs_rms.var, dtype=np.float64),
-                   clip_obs=float(vecnorm.clip_obs), epsilon=float(vecnorm.epsilon))
-
-    def normalize_obs(self, obs: np.ndarray) -> np.ndarray:
-        return np.clip((obs - self.mean) / np.sqrt(self.var + self.epsilon), -self.clip_obs,
-                       self.clip_obs)
-
-    def save(self, path: str | Path) -> None:
-        """Plain dict of arrays in a pickle (no class needed to read it)."""
-        with open(path, "wb") as fh:
-            pickle.dump({"mean": self.mean, "var": self.var, "clip_obs": self.clip_obs,
-                         "epsilon": self.epsilon}, fh)
-
-    @classmethod
-    def load(cls, path: str | Path) -> ObsNormalizer:
-        with open(path, "rb") as fh:
-            d = pickle.load(fh)
-        return cls(mean=np.asarray(d["mean"]), var=np.asarray(d["var"]),
-                   clip_obs=float(d["clip_obs"]), epsilon=float(d["epsilon"]))
 
 
 def snapshot_normalizer(vecnorm: Any) -> ObsNormalizer | None:
@@ -118,65 +88,64 @@ def snapshot_normalizer(vecnorm: Any) -> ObsNormalizer | None:
     return ObsNormalizer.from_vecnormalize(vecnorm)
 
 
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+def save_sb3_model(model: Any, path: Path) -> None:
+    """``model.save`` through a temporary file in the same folder, then rename."""
+    write_atomic(path, model.save)  # SB3 writes to an open binary file as well
 
 
-def _stem(path: str | Path) -> Path:
-    path = Path(path)
-    return path.with_suffix("") if path.suffix in (".zip", ".pkl", ".json") else path
+def load_sb3_model(stem: str | Path, algo: str) -> Any:
+    """The SB3 model of ``<stem>.zip`` on the CPU, without training schedules (trusted zip)."""
+    require_rl("loading an SB3 agent (.zip)")
+    from .config import algo_class
+
+    path = stem_of(stem).with_suffix(".zip")
+    if not path.is_file():
+        raise FileNotFoundError(f"no SB3 model at {path}")
+    return algo_class(algo).load(path, device="cpu", custom_objects=_INFERENCE_OBJECTS)
 
 
 def load_agent(path: str | Path) -> ResidualAgent:
-    """Load a saved agent from its stem or any of its three files."""
-    stem = _stem(path)
-    meta_path = stem.with_suffix(".json")
-    if not meta_path.is_file() or not stem.with_suffix(".zip").is_file():
-        raise FileNotFoundError(f"no saved agent at {stem} (need {stem}.zip and {stem}.json)")
-    meta = json.loads(meta_path.read_text(encoding="utf-8"))
-    cls = algo_class(meta["algo"])
-    model = cls.load(stem.with_suffix(".zip"), device="cpu", custom_objects=_INFERENCE_OBJECTS)
-    normalizer = None
-    if stem.with_suffix(".pkl").is_file():
-        normalizer = ObsNormalizer.load(stem.with_suffix(".pkl"))
+    """The SB3 agent saved at a stem (or any of its files), e.g. to fine-tune it; needs the
+    ``[rl]`` extra. Its observation statistics come from ``<stem>.npz`` (never a pickle)."""
+    stem = stem_of(path)
+    for ext in (".zip", ".json"):
+        if not stem.with_suffix(ext).is_file():
+            raise FileNotFoundError(f"no saved agent at {stem} (need {stem}.zip, {stem}.npz "
+                                    f"and {stem}.json)")
+    meta = read_metadata(stem)
+    if "policy" not in meta:
+        raise ValueError(f"{stem}: saved before the npz format (its statistics are in "
+                         f"{stem}.pkl, which is never read: unpickling runs code); convert it "
+                         f"with python -m agents.export {stem} --legacy-pkl")
+    normalizer = read_normalizer(stem)
+    model = load_sb3_model(stem, meta["algo"])
     return ResidualAgent(model, normalizer, meta["algo"], meta["env_kwargs"], meta)
 
 
-def pretrained_available(path: str | Path | None = None) -> bool:
-    """True if the shipped agent's files (or those at ``path``) exist."""
-    stem = _stem(path) if path is not None else PRETRAINED_DIR / PRETRAINED_STEM
-    return stem.with_suffix(".zip").is_file() and stem.with_suffix(".json").is_file()
-
-
-def load_pretrained(path: str | Path | None = None) -> ResidualAgent:
-    """The shipped residual agent (or the one saved at ``path``)."""
-    return load_agent(path if path is not None else PRETRAINED_DIR / PRETRAINED_STEM)
-
-
 def load_checkpoint(run_dir: str | Path, steps: int | None = None) -> ResidualAgent:
-    """The agent of a training run's checkpoint (default: the last one), e.g. to evaluate it."""
-    import json as _json
-
-    from stable_baselines3.common.vec_env import VecNormalize  # noqa: F401  (unpickling)
+    """The agent of a training run's checkpoint (default: the newest complete one)."""
+    require_rl("loading a training checkpoint")
+    from .checkpoints import complete_checkpoints, read_vecnorm_state
+    from .config import algo_class
 
     run = Path(run_dir)
-    state = _json.loads((run / "state.json").read_text(encoding="utf-8"))
-    ckpts = sorted(run.glob("checkpoints/ckpt_*_steps.zip"),
-                   key=lambda p: int(p.stem.split("_")[1]))
+    state = json.loads((run / "state.json").read_text(encoding="utf-8"))
+    ckpts = complete_checkpoints(run / "checkpoints", need_buffer=False)
     if steps is not None:
-        ckpts = [p for p in ckpts if int(p.stem.split("_")[1]) == steps]
+        ckpts = [c for c in ckpts if c.steps == steps]
     if not ckpts:
-        raise FileNotFoundError(f"no checkpoint{'' if steps is None else f' at {steps}'} "
-                                f"in {run / 'checkpoints'}")
-    zip_path = ckpts[-1]
-    n = zip_path.stem.split("_")[1]
-    model = algo_class(state["algo"]).load(zip_path, device="cpu",
+        raise FileNotFoundError(f"no complete checkpoint{'' if steps is None else f' at {steps}'}"
+                                f" in {run / 'checkpoints'}")
+    ckpt = ckpts[-1]
+    model = algo_class(state["algo"]).load(ckpt.model, device="cpu",
                                            custom_objects=_INFERENCE_OBJECTS)
-    with open(run / "checkpoints" / f"ckpt_vecnormalize_{n}_steps.pkl", "rb") as fh:
-        vecnorm = pickle.load(fh)
-    return ResidualAgent(model, ObsNormalizer.from_vecnormalize(vecnorm), state["algo"],
-                         state["env_kwargs"], {"checkpoint": str(zip_path)})
+    vn = read_vecnorm_state(ckpt.vecnormalize)
+    normalizer = (ObsNormalizer(vn["obs_mean"], vn["obs_var"], vn["clip_obs"], vn["epsilon"])
+                  if vn["norm_obs"] else None)
+    return ResidualAgent(model, normalizer, state["algo"], state["env_kwargs"],
+                         {"checkpoint": str(ckpt.model), "steps": ckpt.steps})
+
+
+def write_metadata(stem: str | Path, meta: dict[str, Any]) -> None:
+    """Rewrite ``<stem>.json`` atomically (e.g. after adding held-out figures)."""
+    write_json_atomic(stem_of(stem).with_suffix(".json"), meta)

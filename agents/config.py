@@ -101,8 +101,9 @@ def algo_class(algo: str) -> type:
     """The SB3 class for ``algo`` (imports SB3 lazily)."""
     if algo not in ALGOS:
         raise ValueError(f"algo = {algo!r} is not one of {ALGOS}")
-    import stable_baselines3 as sb3
+    from ._deps import require_rl
 
+    sb3 = require_rl(f"the {algo} algorithm")
     return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
 
 
@@ -211,8 +212,9 @@ def _symmetry(algo: str, value: Any) -> str | None:
 
 def load_config(algo: str, path: str | Path | None = None, env_id: str = ENV_ID) -> TrainConfig:
     """Read and validate the ``env_id`` section of a YAML file (default: the algorithm's)."""
-    import yaml
+    from ._deps import require_module
 
+    yaml = require_module("yaml", "reading a training config")
     path = Path(path) if path is not None else default_config_path(algo)
     with open(path, encoding="utf-8") as fh:
         data = yaml.safe_load(fh)

@@ -1,7 +1,9 @@
 """Rollouts of any SB3-style policy and the bar's metrics (Table 2 and Table 5 cases).
 
-``python -m agents.evaluate [AGENT]`` evaluates a saved agent (default: the shipped one) on the
-held-out road seeds against passive and MADRC and prints the bar's figures as JSON.
+``python -m agents.evaluate [AGENT]`` evaluates a shipped agent by name (default: the default
+one) or an exported agent by path on the held-out road seeds against passive and MADRC, with
+the numpy policy (no torch), and prints the bar's figures as a table (``--json``: all of them
+as JSON for machines); a progress bar goes to stderr.
 
 Definitions (all from the env's ``info``, Contract 4, sampled at the control rate):
 
@@ -15,7 +17,8 @@ from __future__ import annotations
 
 import argparse
 import json
-from collections.abc import Mapping, Sequence
+import sys
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -33,6 +36,8 @@ RECORDED = (*ATTITUDE_KEYS, FORCE_KEY)
 PTP_ROUNDING = 1e-9
 """A peak-to-peak above MADRC's by less than this fraction of the passive one is rounding, not
 worse (an axle-pair residual leaves the roll exactly MADRC's: equal to ~1e-17 rad)."""
+Report = Callable[[float], None]
+"""Progress callback: receives episodes' worth of work done (fractions while they run)."""
 
 
 class ZeroPolicy:
@@ -53,16 +58,18 @@ class ZeroPolicy:
 
 
 def rollout(policy: Any, env_kwargs: Mapping[str, Any], seeds: Sequence[int],
-            vectorized: bool = True) -> list[dict[str, np.ndarray]]:
+            vectorized: bool = True, progress: Report | None = None
+            ) -> list[dict[str, np.ndarray]]:
     """One episode per seed, the policy queried on the batch; info arrays per seed.
 
     ``vectorized``: all seeds in one native batched env (same trajectories as single envs to
-    floating-point rounding, ~1e-12 relative); else one single env per seed.
+    floating-point rounding, ~1e-12 relative); else one single env per seed. ``progress``:
+    called with the episodes' worth of work done (fractions of episodes while they run).
     """
     if isinstance(policy, ZeroPolicy) and policy.n_actions is None:
         policy = ZeroPolicy(n_action(env_kwargs.get("action_layout", "wheels")))
     if vectorized:
-        return _rollout_vec(policy, env_kwargs, seeds)
+        return _rollout_vec(policy, env_kwargs, seeds, progress)
     envs = [make_single_env(env_kwargs) for _ in seeds]
     obs = [env.reset(seed=int(s))[0] for env, s in zip(envs, seeds, strict=True)]
     logs: list[dict[str, list]] = [{k: [] for k in (*RECORDED, "reward")} for _ in seeds]
@@ -82,15 +89,19 @@ def rollout(policy: Any, env_kwargs: Mapping[str, Any], seeds: Sequence[int],
         alive = still
     for env in envs:
         env.close()
+    if progress is not None:
+        progress(float(len(envs)))
     return [{k: (np.asarray(v) if k != "terminated" else v) for k, v in log.items()}
             for log in logs]
 
 
-def _rollout_vec(policy: Any, env_kwargs: Mapping[str, Any], seeds: Sequence[int]
-                 ) -> list[dict[str, np.ndarray]]:
+def _rollout_vec(policy: Any, env_kwargs: Mapping[str, Any], seeds: Sequence[int],
+                 progress: Report | None = None) -> list[dict[str, np.ndarray]]:
     n = len(seeds)
     venv = make_native_vec(n, env_kwargs)
     obs, _ = venv.reset(seed=[int(s) for s in seeds])
+    sim = getattr(venv.unwrapped, "sim", None)
+    per_step = None if sim is None else 1.0 / np.asarray(sim.n_steps, dtype=float)
     logs: dict[str, list] = {k: [] for k in (*RECORDED, "reward")}
     alive = np.ones(n, dtype=bool)
     length = np.zeros(n, dtype=int)
@@ -101,10 +112,14 @@ def _rollout_vec(policy: Any, env_kwargs: Mapping[str, Any], seeds: Sequence[int
         for k in RECORDED:
             logs[k].append(np.array(info[k], dtype=float))
         logs["reward"].append(np.asarray(reward, dtype=float))
+        if progress is not None and per_step is not None:
+            progress(float(per_step @ alive))
         length += alive
         terminated_any |= alive & terminated
         alive &= ~(terminated | truncated)
     venv.close()
+    if progress is not None and per_step is None:
+        progress(float(n))
     stacked = {k: np.stack(v) for k, v in logs.items()}  # (T, n, ...)
     return [{**{k: stacked[k][:length[i], i] for k in stacked},
              "terminated": bool(terminated_any[i])} for i in range(n)]  # type: ignore[misc]
@@ -144,19 +159,28 @@ def case_kwargs(env_kwargs: Mapping[str, Any], scenario: str) -> dict[str, Any]:
     return kwargs
 
 
+def compare_episodes(n_seeds: int, references: bool = True) -> int:
+    """Episodes :func:`compare` runs (the total of its progress reports)."""
+    per = n_seeds + len(TABLE5_SCENARIOS)
+    return per + (2 * per if references else 0)
+
+
 def compare(policy: Any, env_kwargs: Mapping[str, Any], seeds: Sequence[int] = HELD_OUT_ROAD_SEEDS,
-            bump_seed: int = HELD_OUT_ROAD_SEEDS[0], references: Mapping[str, Any] | None = None
-            ) -> dict[str, Any]:
+            bump_seed: int = HELD_OUT_ROAD_SEEDS[0], references: Mapping[str, Any] | None = None,
+            progress: Report | None = None) -> dict[str, Any]:
     """The bar's figures for ``policy`` (run in an env made with ``env_kwargs``).
 
     ``references``: a previous result's ``"references"`` entry (passive and MADRC metrics on
-    the same seeds) to skip recomputing them, as the periodic evaluation does.
+    the same seeds) to skip recomputing them, as the periodic evaluation does. ``progress``:
+    see :func:`rollout` (:func:`compare_episodes` episodes in all).
     """
     seeds = [int(s) for s in seeds]
+    if not seeds:
+        raise ValueError("seeds = []: need at least one road seed")
     refs = dict(references) if references is not None else _references(env_kwargs, seeds,
-                                                                       bump_seed)
+                                                                       bump_seed, progress)
     table2 = case_kwargs(env_kwargs, TABLE2_SCENARIO)
-    agent = [episode_metrics(log) for log in rollout(policy, table2, seeds)]
+    agent = [episode_metrics(log) for log in rollout(policy, table2, seeds, progress=progress)]
     passive, madrc = refs["passive"], refs["madrc"]
     j_agent = np.array([attitude_cost(a, p) for a, p in zip(agent, passive, strict=True)])
     j_madrc = np.array([attitude_cost(m, p) for m, p in zip(madrc, passive, strict=True)])
@@ -173,7 +197,8 @@ def compare(policy: Any, env_kwargs: Mapping[str, Any], seeds: Sequence[int] = H
     }
     ptp_ok = True
     for scen in TABLE5_SCENARIOS:
-        a = episode_metrics(rollout(policy, case_kwargs(env_kwargs, scen), [bump_seed])[0])
+        a = episode_metrics(rollout(policy, case_kwargs(env_kwargs, scen), [bump_seed],
+                                    progress=progress)[0])
         m, p = refs["bumps"][scen], refs["bumps_passive"][scen]
         case = {f"{c}_{who}": val[f"ptp_{c}"] for c in ("pitch_rad", "roll_rad")
                 for who, val in (("agent", a), ("madrc", m), ("passive", p))}
@@ -184,22 +209,27 @@ def compare(policy: Any, env_kwargs: Mapping[str, Any], seeds: Sequence[int] = H
     out["bump_ptp_not_worse"] = bool(ptp_ok)
     out["meets_bar"] = bool(out["improvement_vs_madrc"] >= BAR_IMPROVEMENT
                             and force_ratio <= BAR_FORCE_RATIO and ptp_ok)
+    out["bar"] = {"improvement_vs_madrc_min": BAR_IMPROVEMENT,
+                  "force_rms_ratio_vs_madrc_max": BAR_FORCE_RATIO, "bump_ptp_not_worse": True}
     out["references"] = refs
     return out
 
 
-def _references(env_kwargs: Mapping[str, Any], seeds: Sequence[int], bump_seed: int
-                ) -> dict[str, Any]:
+def _references(env_kwargs: Mapping[str, Any], seeds: Sequence[int], bump_seed: int,
+                progress: Report | None = None) -> dict[str, Any]:
     zero = ZeroPolicy()
     table2 = case_kwargs(env_kwargs, TABLE2_SCENARIO)
+
+    def one(kwargs: Mapping[str, Any], base: str, case_seeds: Sequence[int]) -> list[dict]:
+        return [episode_metrics(g) for g in rollout(zero, with_base(kwargs, base), case_seeds,
+                                                    progress=progress)]
+
     return {
-        "passive": [episode_metrics(g) for g in rollout(zero, with_base(table2, "passive"), seeds)],
-        "madrc": [episode_metrics(g) for g in rollout(zero, with_base(table2, "madrc"), seeds)],
-        "bumps": {s: episode_metrics(rollout(zero, with_base(case_kwargs(env_kwargs, s), "madrc"),
-                                             [bump_seed])[0]) for s in TABLE5_SCENARIOS},
-        "bumps_passive": {s: episode_metrics(rollout(
-            zero, with_base(case_kwargs(env_kwargs, s), "passive"), [bump_seed])[0])
-            for s in TABLE5_SCENARIOS},
+        "passive": one(table2, "passive", seeds), "madrc": one(table2, "madrc", seeds),
+        "bumps": {s: one(case_kwargs(env_kwargs, s), "madrc", [bump_seed])[0]
+                  for s in TABLE5_SCENARIOS},
+        "bumps_passive": {s: one(case_kwargs(env_kwargs, s), "passive", [bump_seed])[0]
+                          for s in TABLE5_SCENARIOS},
     }
 
 
@@ -221,19 +251,89 @@ def score(result: Mapping[str, Any]) -> float:
     return float(j_ratio + 2.0 * force_excess + 0.5 * ptp_excess)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("agent", nargs="?", default=None,
-                        help="saved agent (stem, .zip or .json); default: the shipped agent")
-    parser.add_argument("--seeds", type=int, nargs="*", default=list(HELD_OUT_ROAD_SEEDS))
-    args = parser.parse_args(argv)
-    from .agent import load_pretrained
+def format_result(res: Mapping[str, Any], title: str) -> str:
+    """The bar's figures as a plain-text table (what ``python -m agents.evaluate`` prints)."""
+    def yes(ok: bool) -> str:
+        return "yes" if ok else "NO"
 
-    agent = load_pretrained(args.agent)
-    result = compare(agent, agent.env_kwargs, args.seeds)
+    n = len(res["seeds"])
+    rows = [("", "agent", "MADRC", "agent vs MADRC"),
+            (f"J, {n} roads (mean ± std)", f"{res['J_agent_mean']:.4f} ± {res['J_agent_std']:.4f}",
+             f"{res['J_madrc_mean']:.4f} ± {res['J_madrc_std']:.4f}",
+             f"{-100 * res['improvement_vs_madrc']:+.1f} %"),
+            ("force RMS", "", "", f"x{res['force_rms_ratio_vs_madrc']:.3f}")]
+    for scen in TABLE5_SCENARIOS:
+        case = res[scen]
+        for c, label in (("pitch_rad", "pitch"), ("roll_rad", "roll")):
+            a, m = case[f"{c}_agent"], case[f"{c}_madrc"]
+            rows.append((f"{scen} {label} p2p [mrad]", f"{1e3 * a:.3f}", f"{1e3 * m:.3f}",
+                         f"{100 * (a / m - 1):+.1f} %" if m > 0 else "-"))
+    widths = [max(len(r[i]) for r in rows) for i in range(4)]
+    lines = [title, ""] + ["  ".join(cell.rjust(w) if i else cell.ljust(w)
+                                     for i, (cell, w) in enumerate(zip(r, widths, strict=True)))
+                           for r in rows]
+    bar = res.get("bar", {})
+    imp_min = bar.get("improvement_vs_madrc_min", BAR_IMPROVEMENT)
+    force_max = bar.get("force_rms_ratio_vs_madrc_max", BAR_FORCE_RATIO)
+    lines += ["", f"bar: J at least {100 * imp_min:.0f} % below MADRC "
+              f"{yes(res['improvement_vs_madrc'] >= imp_min)}; force RMS at most x{force_max:.2f} "
+              f"{yes(res['force_rms_ratio_vs_madrc'] <= force_max)}; bump p2p not worse "
+              f"{yes(res['bump_ptp_not_worse'])} -> meets bar: {yes(res['meets_bar'])}"]
+    if res.get("terminated_episodes"):
+        lines.append(f"terminated episodes: {res['terminated_episodes']}")
+    return "\n".join(lines)
+
+
+def _seed(text: str) -> int:
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"seed {value} must be >= 0")
+    return value
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from .registry import DEFAULT_PRETRAINED, resolve_policy
+
+    parser = argparse.ArgumentParser(prog="python -m agents.evaluate",
+                                     description=__doc__.splitlines()[0])
+    parser.add_argument("agent", nargs="?", default=None,
+                        help="a shipped agent's name (agents.available_pretrained()) or the "
+                             f"stem / file of an exported agent; default {DEFAULT_PRETRAINED}")
+    parser.add_argument("--seeds", type=_seed, nargs="+", default=list(HELD_OUT_ROAD_SEEDS),
+                        metavar="SEED",
+                        help="road seeds of the Table 2 case (default: the held-out seeds "
+                             f"{HELD_OUT_ROAD_SEEDS[0]}-{HELD_OUT_ROAD_SEEDS[-1]}); the bump "
+                             "cases run on the first")
+    parser.add_argument("--json", action="store_true",
+                        help="print every figure as JSON (for machines) instead of the table")
+    parser.add_argument("--no-progress", action="store_true", help="no progress bar")
+    args = parser.parse_args(argv)
+    try:
+        agent, label = resolve_policy(args.agent)
+    except (ValueError, FileNotFoundError) as exc:
+        parser.error(str(exc))
+    from .progress import Progress
+
+    bar = Progress(compare_episodes(len(args.seeds)), "evaluating", enabled=not args.no_progress)
+    result = compare(agent, agent.env_kwargs, args.seeds, bump_seed=args.seeds[0],
+                     progress=bar.update)
+    bar.close()
     result.pop("references")
-    print(json.dumps(result, indent=2))
+    if args.json:
+        print(json.dumps(result, indent=2))
+    else:
+        print(format_result(result, f"{label} ({agent.algo}) vs MADRC, {TABLE2_SCENARIO} on "
+                                    f"road seeds {_seed_list(args.seeds)}; p2p over the bumps "
+                                    f"on seed {args.seeds[0]}"))
+    sys.stdout.flush()
     return 0
+
+
+def _seed_list(seeds: Sequence[int]) -> str:
+    s = list(seeds)
+    if len(s) > 2 and s == list(range(s[0], s[0] + len(s))):
+        return f"{s[0]}-{s[-1]}"
+    return ", ".join(map(str, s))
 
 
 if __name__ == "__main__":

@@ -48,8 +48,13 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from stable_baselines3.common.policies import ActorCriticPolicy
-from stable_baselines3.common.running_mean_std import RunningMeanStd
+
+from ._deps import require_rl
+
+require_rl("agents.symmetry (the mirror policy)")
+
+from stable_baselines3.common.policies import ActorCriticPolicy  # noqa: E402
+from stable_baselines3.common.running_mean_std import RunningMeanStd  # noqa: E402
 
 WHEEL_SWAP = (1, 0, 3, 2, 5, 4)
 """Left↔right wheel permutation in the order FL, FR, ML, MR, RL, RR."""
@@ -263,7 +268,8 @@ class MirrorActorCriticPolicy(ActorCriticPolicy):
             StateDependentNoiseDistribution,
         )
 
-        latent_m = self._actor_latent(self.mirror_observation(obs.float()))
+        # the buffers' dtype (float32 in training; float64 after .double(), for exact checks)
+        latent_m = self._actor_latent(self.mirror_observation(obs.to(self._m_sign.dtype)))
         mean = 0.5 * (self.action_net(latent_pi) + self.action_net(latent_m)[..., self._a_perm])
         if isinstance(self.action_dist, DiagGaussianDistribution):
             return self.action_dist.proba_distribution(mean, self.log_std)

@@ -25,10 +25,14 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
+from ._deps import require_rl
 from .envs import ATTITUDE_KEYS, FORCE_KEY, RewardShaping, _check_mix, draw_entry, make_native_vec
 from .seeds import draw_training_seed
+
+require_rl("agents.vec (the training VecEnv)")
+
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv  # noqa: E402
 
 
 class TruckVecEnv(VecEnv):

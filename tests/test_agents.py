@@ -13,6 +13,7 @@ import pytest
 pytest.importorskip("stable_baselines3")
 pytest.importorskip("yaml")
 
+import agents
 from agents import agent as agent_mod
 from agents.config import ALGOS, load_config, validate_section
 from agents.envs import AttitudeCostReward, TrainingRoadSeeds, make_single_env
@@ -84,7 +85,7 @@ def test_shipped_recipe_validates_and_builds_its_env() -> None:
     assert cfg.env_kwargs["action_layout"] == "axle_pairs"
     env = gym.make("FireTruckAttitude-v0", **cfg.env_kwargs)
     assert env.action_space.shape == (3,)
-    shipped = agent_mod.load_pretrained() if agent_mod.pretrained_available() else None
+    shipped = agents.load_pretrained() if agents.pretrained_available() else None
     if shipped is not None:
         assert shipped.env_kwargs["action_layout"] == "axle_pairs"
 
@@ -135,7 +136,9 @@ def test_save_load_predict_round_trip_exactly(algo: str, tmp_path: Path) -> None
     np.testing.assert_array_equal(loaded.predict(obs)[0], before)
     np.testing.assert_array_equal(loaded.predict(obs[0])[0], single)
     assert loaded.env_kwargs["base_controller"] == "madrc" and loaded.metadata["note"] == "test"
-    assert agent_mod.pretrained_available(tmp_path / "a")
+    assert agents.pretrained_available(tmp_path / "a")
+    numpy_policy = agents.load_policy(tmp_path / "a")  # the torch-free export beside the zip
+    np.testing.assert_allclose(numpy_policy.predict(obs)[0], before, rtol=0, atol=1e-6)
 
 
 def test_attitude_cost_reward_matches_its_formula() -> None:
@@ -239,7 +242,7 @@ def test_train_cli_writes_checkpoints_best_and_resumes(tmp_path: Path) -> None:
 
 # --------------------------------------------------------------------------- shipped agent
 
-needs_pretrained = pytest.mark.skipif(not agent_mod.pretrained_available(),
+needs_pretrained = pytest.mark.skipif(not agents.pretrained_available(),
                                       reason="no shipped agent in agents/pretrained/")
 
 
@@ -247,7 +250,7 @@ needs_pretrained = pytest.mark.skipif(not agent_mod.pretrained_available(),
 def test_shipped_agent_loads_and_beats_madrc_on_held_out_seeds() -> None:
     """Direction of the bar on the 16 held-out seeds: mean J below MADRC's, force RMS within
     the bar's ×1.2 (the agent is worse on some smooth seeds, so fewer seeds would not do)."""
-    agent = agent_mod.load_pretrained()
+    agent = agents.load_pretrained()
     assert agent.env_kwargs["base_controller"] == "madrc"
     res = compare(agent, agent.env_kwargs, HELD_OUT_ROAD_SEEDS)
     assert res["J_agent_mean"] < res["J_madrc_mean"]
@@ -257,7 +260,7 @@ def test_shipped_agent_loads_and_beats_madrc_on_held_out_seeds() -> None:
 @needs_pretrained
 @pytest.mark.slow
 def test_shipped_agent_held_out_figures_match_its_json() -> None:
-    agent = agent_mod.load_pretrained()
+    agent = agents.load_pretrained()
     res = compare(agent, agent.env_kwargs, HELD_OUT_ROAD_SEEDS)
     recorded = agent.metadata["held_out"]
     assert res["J_agent_mean"] == pytest.approx(recorded["J_agent_mean"], rel=1e-6)

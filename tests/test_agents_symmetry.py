@@ -246,7 +246,7 @@ def test_train_cli_with_mirror_symmetry(tmp_path: Path) -> None:
     m = observation_mirror_for(final.env_kwargs)
     norm = final.obs_normalizer
     np.testing.assert_allclose(m.apply(norm.mean), norm.mean, atol=1e-9)
-    ckpt = agent_mod.load_checkpoint(out)  # the pickled VecNormalize loads too
+    ckpt = agent_mod.load_checkpoint(out)  # the VecNormalize state (npz) loads too
     np.testing.assert_allclose(m.apply(ckpt.obs_normalizer.mean), ckpt.obs_normalizer.mean,
                                atol=1e-9)
     obs = np.random.default_rng(4).normal(scale=0.3, size=(6, m.size))
