@@ -113,20 +113,34 @@ class TaskResult:
     trajectory: Trajectory | None = None
 
 
+class AgentLoadError(RuntimeError):
+    """The agent asked for by path could not be loaded: the harness must not run without the
+    row it was asked for (the message is the note it would have printed)."""
+
+
 def agent_status(path: str | None = None) -> tuple[Any | None, str]:
-    """The shipped agent (or the one saved at ``path``), or None and why not (agents absent,
-    torch/SB3 missing, no files)."""
-    try:
-        from agents.agent import load_pretrained, pretrained_available
-    except ImportError as exc:  # agents package, torch or SB3 missing
-        return None, f"no agent row: agents.agent not importable ({exc})"
+    """The shipped agent (or the exported one saved at ``path``: a stem or any of its files)
+    as a numpy policy, which needs neither torch nor SB3; or None and why not (agents absent,
+    no shipped agent). An agent asked for by ``path`` that fails to load raises
+    :class:`AgentLoadError` instead, so that the run fails rather than drop its row."""
     where = path or "agents/pretrained/"
-    if not pretrained_available(path):
+    try:
+        from agents import load_policy, load_pretrained, pretrained_available
+    except ImportError as exc:  # the agents package is not installed
+        note = f"no agent row: agents not importable ({exc})"
+        if path is not None:
+            raise AgentLoadError(note) from exc
+        return None, note
+    if path is None and not pretrained_available():
         return None, f"no agent row: no saved agent at {where}"
     try:
-        return load_pretrained(path), f"agent row: the residual agent saved at {where}"
+        agent = load_pretrained() if path is None else load_policy(path)
     except (ImportError, FileNotFoundError, OSError, KeyError, ValueError) as exc:
-        return None, f"no agent row: the agent at {where} failed to load ({exc})"
+        note = f"no agent row: the agent at {where} failed to load ({exc})"
+        if path is not None:
+            raise AgentLoadError(note) from exc
+        return None, note
+    return agent, f"agent row: the residual agent saved at {where}"
 
 
 def available_controllers() -> tuple[str, ...]:
