@@ -129,7 +129,7 @@ def _plain(x: Any) -> Any:
     return json.loads(json.dumps(x))
 
 
-def resume_state(out: Path, algo: str, env_kwargs: dict[str, Any], cfg: TrainConfig
+def resume_state(out: Path, algo: str, seed: int, env_kwargs: dict[str, Any], cfg: TrainConfig
                  ) -> dict[str, Any]:
     """The saved state of the run in ``out``, checked against this request."""
     path = out / "state.json"
@@ -137,11 +137,17 @@ def resume_state(out: Path, algo: str, env_kwargs: dict[str, Any], cfg: TrainCon
         raise TrainError(f"--resume: {path} does not exist, there is no run to resume in "
                          f"{out} (start it without --resume)")
     state = json.loads(path.read_text(encoding="utf-8"))
-    for key, want in (("algo", algo), ("env_kwargs", _plain(env_kwargs)),
+    for key, want in (("algo", algo), ("seed", seed), ("env_kwargs", _plain(env_kwargs)),
                       ("config", _plain(cfg.to_dict()))):
-        if state.get(key) != want:
-            raise TrainError(f"--resume: the run in {out} has {key} = {state.get(key)!r}, this "
-                             f"command asks for {want!r}; use the run's own --algo, --base and "
+        have = state.get(key)
+        if have != want:
+            if isinstance(have, dict) and isinstance(want, dict):
+                diff = sorted(k for k in set(have) | set(want) if have.get(k) != want.get(k))
+                what = "; ".join(f"{k}: run {have.get(k)!r}, now {want.get(k)!r}" for k in diff)
+            else:
+                what = f"run {have!r}, now {want!r}"
+            raise TrainError(f"--resume: this command differs from the run in {out} in {key} "
+                             f"({what}); use the run's own --algo, --seed, --base and "
                              "--config, or a new --out")
     return state
 
@@ -172,7 +178,7 @@ def run(args: argparse.Namespace, log: Log = _log) -> Path:
     env_kwargs, train_kwargs = env_kwargs_for(cfg, base, log)
     ckpt_dir = out / "checkpoints"
     if args.resume:
-        state = resume_state(out, args.algo, env_kwargs, cfg)
+        state = resume_state(out, args.algo, args.seed, env_kwargs, cfg)
     elif (out / "state.json").exists() or any(ckpt_dir.glob("ckpt_*")):
         raise TrainError(f"{out} already holds a run (state.json / checkpoints): continue it "
                          "with --resume, or choose another --out")

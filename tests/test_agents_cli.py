@@ -123,6 +123,16 @@ def test_fresh_run_refuses_a_folder_that_holds_a_run(tmp_path: Path, capsys) -> 
     assert (tmp_path / "run" / "state.json").read_text() == before
 
 
+def test_resume_refuses_another_seed_or_base_than_the_run(tmp_path: Path, capsys) -> None:
+    assert _train(tmp_path, "--timesteps", "256") == 0
+    capsys.readouterr()
+    assert _train(tmp_path, "--timesteps", "512", "--resume", "--seed", "1") == 2
+    assert "seed (run 0, now 1)" in capsys.readouterr().err
+    assert _train(tmp_path, "--timesteps", "512", "--resume", "--base", "adrc") == 2
+    assert "base_controller: run 'madrc', now 'adrc'" in capsys.readouterr().err
+    assert _state(tmp_path / "run")["steps"] == 256
+
+
 def test_resume_falls_back_over_a_truncated_and_an_incomplete_checkpoint(tmp_path: Path,
                                                                          capsys) -> None:
     """Checkpoints at 256, 512, 768, 1024; the newest truncated, 768's VecNormalize file
