@@ -36,6 +36,7 @@ def _config(tmp_path: Path, **over: Any) -> Path:
                "eval_freq": 512, "eval_seeds": 1, "checkpoint_freq": 256,
                "policy_kwargs": {"net_arch": {"pi": [], "vf": [16]}},
                "n_steps": 64, "batch_size": 128, "n_epochs": 1, **over}
+    section = {k: v for k, v in section.items() if v is not None}  # None: leave the key out
     path = tmp_path / "cfg.yaml"
     path.write_text(yaml.safe_dump({"FireTruckAttitude-v0": section}))
     return path
@@ -249,3 +250,21 @@ def test_ship_refuses_to_replace_an_agent_with_one_below_the_bar(tmp_path: Path,
     obs = np.zeros((2, policy.obs_dim))
     np.testing.assert_array_equal(policy.predict(obs)[0],
                                   agents.load_policy(weak / "best").predict(obs)[0])
+
+
+def test_sac_resume_restores_the_replay_buffer_from_npz(tmp_path: Path) -> None:
+    """SAC checkpoints hold the replay buffer as npz; a resumed run continues filling it."""
+    sac = {"policy_kwargs": {"net_arch": [16]}, "buffer_size": 1000, "learning_starts": 16,
+           "batch_size": 32, "train_freq": 1, "gradient_steps": 1, "checkpoint_freq": 64,
+           "eval_freq": 10_000, "n_steps": None, "n_epochs": None}
+    cfg = _config(tmp_path, **sac)
+    args = ["--algo", "sac", "--config", str(cfg), "--out", str(tmp_path / "run"),
+            "--no-progress", "--no-final-eval"]
+    assert train_main([*args, "--timesteps", "64"]) == 0
+    ckpt = tmp_path / "run" / "checkpoints"
+    first = np.load(ckpt / "ckpt_replay_buffer_64_steps.npz")
+    assert int(first["pos"]) == 16  # 64 steps of 4 envs
+    assert train_main([*args, "--timesteps", "128", "--resume"]) == 0
+    second = np.load(ckpt / "ckpt_replay_buffer_128_steps.npz")
+    assert int(second["pos"]) == 32
+    np.testing.assert_array_equal(second["observations"][:16], first["observations"][:16])
