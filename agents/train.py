@@ -198,8 +198,7 @@ def run(args: argparse.Namespace, log: Log = _log) -> Path:
         if not ckpts:
             raise TrainError(f"--resume: no complete checkpoint in {ckpt_dir}; nothing to "
                              "resume from (start a new run with another --out)")
-    else:
-        out.mkdir(parents=True, exist_ok=True)
+    else:  # the folder appears with the first file written (state.json), after every check
         prog = ("python -m agents.train" if Path(sys.argv[0]).name == "train.py"
                 else Path(sys.argv[0]).name)
         state = {"command": f"{prog} {shlex.join(sys.argv[1:])}", "algo": args.algo,
