@@ -157,12 +157,13 @@ def observation_mirror_for(env_kwargs: Mapping[str, Any]) -> MirrorMap:
     ``env_kwargs`` (base-force and preview extras read from the env's own config)."""
     from truck_env.config import build_config_checked
 
-    obs = build_config_checked(**dict(env_kwargs)).observation
-    if obs.noise_std is not None:
-        std = np.asarray(obs.noise_std)
-        swapped = observation_mirror(False, 0).perm
-        if not np.allclose(std, std[swapped]):
-            raise ValueError("symmetry: mirror needs left/right-symmetric sensor noise")
+    cfg = build_config_checked(**dict(env_kwargs))
+    obs, errors = cfg.observation, cfg.sensors
+    swapped = observation_mirror(False, 0).perm
+    for name in ("noise_std", "bias_std", "quantization"):
+        v = getattr(errors, name)
+        if v is not None and not np.allclose(np.asarray(v), np.asarray(v)[swapped]):
+            raise ValueError(f"symmetry: mirror needs left/right-symmetric sensor {name}")
     return observation_mirror(obs.include_base_force, obs.n_preview)
 
 

@@ -90,6 +90,13 @@ def test_fold_falls_back_outside_the_zones_and_for_a_moving_pose() -> None:
     assert env.unwrapped.sim.one.fold is None  # H depends on the moving pose: not linear
 
 
+def test_imperfect_sensors_take_the_plant_rate_path() -> None:
+    """With sensor errors each plant instant has its own reading: no fold, no fast path."""
+    env = gym.make("FireTruckAttitude-v0", base_controller="madrc",
+                   sensor_noise_std={"pitch": 1e-4})
+    assert env.unwrapped.sim.one is None and env.unwrapped.sim.sensors is not None
+
+
 def test_controllers_without_a_model_take_the_exact_path() -> None:
     _, n_exact = _rollout("lqr", "paper_random", True, steps=50)
     assert n_exact == 50
@@ -97,15 +104,14 @@ def test_controllers_without_a_model_take_the_exact_path() -> None:
 
 @pytest.mark.parametrize("kwargs", [
     {"chunk_steps": 7},
-    {"sensor_noise_std": {"pitch": 1e-4, "stroke_1": 1e-4}},
     {"actuator_lag_s": 0.02},
     {"road_sampling": "control_linear"},
     {"randomization": {}},
     {"force_limit_n": 8000.0},
 ])
 def test_folded_steps_equal_the_exact_path_in_other_configurations(kwargs: dict) -> None:
-    """The fold against the exact path across refills (chunk of 7), resets, sensor noise,
-    servo lag, the control-linear road, domain randomisation and saturating forces."""
+    """The fold against the exact path across refills (chunk of 7), resets, servo lag, the
+    control-linear road, domain randomisation and saturating forces."""
     runs = []
     for fold in (True, False):
         env = gym.make("FireTruckAttitude-v0", base_controller="madrc", **kwargs)

@@ -163,6 +163,8 @@ def test_road_height_info_is_the_road_under_the_wheels() -> None:
 
 
 def test_sensor_noise_has_the_given_std_and_leaves_info_clean() -> None:
+    """Noise is in the reading, never in the true state the info reports (equal to rounding:
+    the noisy env steps at the plant rate, the clean one in one fused product)."""
     std = {"heave": 2e-3, "stroke_1": 5e-3}
     noisy = gym.make(ENV_ID, scenario="flat_jet", sensor_noise_std=std)
     clean = gym.make(ENV_ID, scenario="flat_jet")
@@ -180,7 +182,7 @@ def test_sensor_noise_has_the_given_std_and_leaves_info_clean() -> None:
     assert np.std(d[:, s1]) == pytest.approx(5e-3, rel=0.15)
     others = np.delete(d, [h, s1], axis=1)
     np.testing.assert_allclose(others, 0.0, atol=1e-6)
-    np.testing.assert_array_equal(infos, 0.0)
+    np.testing.assert_allclose(infos, 0.0, atol=1e-15)
 
 
 def test_preview_is_road_ahead_of_front_axle() -> None:

@@ -8,15 +8,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+from truck_env.episodes import DomainRandomization, sample_episode
 from truck_env.profiles import ConstantFlow
 from truck_env.roads import FlatRoad, ISO8608Road, SineRoad, TriangleBump, WhiteNoiseRoad
-from truck_env.scenarios import (
-    SCENARIOS,
-    DomainRandomization,
-    Scenario,
-    make_scenario,
-    sample_episode,
-)
+from truck_env.scenarios import SCENARIOS, Scenario, make_scenario
 from truck_env.spray import BoomPose, jet_lever_arms, jet_reaction_force_n
 
 ENV_ID = "FireTruckAttitude-v0"

@@ -18,7 +18,11 @@ Both envs take the same keyword arguments (unknown ones raise, naming them):
 ``residual_scale``   residual authority with a base controller, fraction of the limit (0.2)
 ``reward_weights``   ``RewardWeights`` or dict of its fields
 ``termination``      ``TerminationLimits`` or dict of its fields
-``sensor_noise_std`` None, 31 stds or {measurement name: std} (SI units)
+``sensors``          sensor errors every consumer sees (base controller, observation):
+                     None/"ideal" (default, exact), "realistic", a ``SensorErrors`` or a dict
+                     of its fields (truck_env.sensor_errors)
+``sensor_noise_std`` shorthand for ``sensors={"noise_std": ...}``: None, 31 stds or
+                     {measurement name: std} (SI units); not together with ``sensors``
 ``include_base_force``, ``preview_distances_m``, ``preview_scale_m``: observation extras
 ``chunk_steps``      control steps of inputs precomputed per refill (None: automatic)
 ``road_sampling``    ``"plant"`` (default: road sampled under the wheels at every plant step)
@@ -49,6 +53,7 @@ from .actuator import (
     ActuatorParams,
     n_action,
 )
+from .episodes import DomainRandomization
 from .fused import ROAD_SAMPLINGS
 from .observation import DEFAULT_PREVIEW_SCALE_M, ObservationConfig
 from .params import SimulationParams, TruckParams
@@ -56,11 +61,11 @@ from .reward import RewardWeights
 from .scenarios import (
     DEFAULT_SCENARIO,
     SCENARIOS,
-    DomainRandomization,
     Scenario,
     coerce_dataclass,
     make_scenario,
 )
+from .sensor_errors import IDEAL, SensorErrors
 from .termination import TerminationLimits
 
 RESET_OPTIONS = ("scenario", "scenario_kwargs", "road_seed", "randomization")
@@ -90,6 +95,20 @@ class EnvConfig:
     render_mode: str | None
     road_sampling: str = "plant"
     action_layout: str = "wheels"
+    sensors: SensorErrors = IDEAL
+
+    @property
+    def max_delay_steps(self) -> int:
+        """Largest sensor delay an episode can ask for [plant steps] (sensors or the DR)."""
+        dr = self.randomization
+        drawn = 0 if dr is None or dr.sensor_delay_steps is None else dr.sensor_delay_steps[1]
+        return max(self.sensors.delay_steps, drawn)
+
+    @property
+    def lag_states(self) -> bool:
+        """Whether the core keeps the applied forces as states (a lag, or a drawn one)."""
+        dr = self.randomization
+        return self.actuator.has_lag or (dr is not None and dr.actuator_lag_s is not None)
 
 
 def build_config(scenario: str | Scenario = DEFAULT_SCENARIO,
@@ -103,7 +122,8 @@ def build_config(scenario: str | Scenario = DEFAULT_SCENARIO,
                  residual_scale: float = DEFAULT_RESIDUAL_SCALE,
                  reward_weights: RewardWeights | Mapping[str, Any] | None = None,
                  termination: TerminationLimits | Mapping[str, Any] | None = None,
-                 sensor_noise_std: Any = None, include_base_force: bool = False,
+                 sensors: Any = None, sensor_noise_std: Any = None,
+                 include_base_force: bool = False,
                  preview_distances_m: tuple[float, ...] = (),
                  preview_scale_m: float = DEFAULT_PREVIEW_SCALE_M,
                  chunk_steps: int | None = None, render_mode: str | None = None,
@@ -119,6 +139,11 @@ def build_config(scenario: str | Scenario = DEFAULT_SCENARIO,
         raise ValueError(f"road_sampling = {road_sampling!r}; allowed: {ROAD_SAMPLINGS}")
     if render_mode not in RENDER_MODES:
         raise ValueError(f"render_mode = {render_mode!r}; allowed: {RENDER_MODES}")
+    if sensors is not None and sensor_noise_std is not None:
+        raise ValueError("give sensor errors either as sensors= or as sensor_noise_std=, not "
+                         "both")
+    errors = (SensorErrors(noise_std=sensor_noise_std) if sensor_noise_std is not None
+              else SensorErrors.from_any(sensors))
     if base_controller is None and include_base_force:
         raise ValueError("include_base_force=True needs a base_controller")
     if base_controller is None and controller_kwargs:
@@ -142,12 +167,11 @@ def build_config(scenario: str | Scenario = DEFAULT_SCENARIO,
                                 residual_scale=residual_scale),
         reward_weights=_dataclass_from(RewardWeights, reward_weights, "reward_weights"),
         termination=_dataclass_from(TerminationLimits, termination, "termination"),
-        observation=ObservationConfig(noise_std=sensor_noise_std,
-                                      include_base_force=bool(include_base_force),
+        observation=ObservationConfig(include_base_force=bool(include_base_force),
                                       preview_distances_m=tuple(preview_distances_m),
                                       preview_scale_m=preview_scale_m),
         chunk_steps=chunk_steps, render_mode=render_mode, road_sampling=road_sampling,
-        action_layout=action_layout)
+        action_layout=action_layout, sensors=errors)
 
 
 def make_base_controller(config: EnvConfig, n_envs: int) -> Any:

@@ -30,7 +30,7 @@ nominal pose a steady 120 L/s jet alone deflects the front-left strut by ≈0.10
 ``info`` every step: Contract 4 (SI; per-wheel arrays are fresh copies) plus
 ``termination``, ``scenario`` and ``road_seed``. Seeding: everything random (road seed,
 randomisation, sensor noise) comes from the generator seeded by ``reset(seed=...)``, in the
-order documented in :class:`truck_env.scenarios.DomainRandomization`.
+order documented in :class:`truck_env.episodes.DomainRandomization`.
 """
 
 from __future__ import annotations
@@ -44,9 +44,9 @@ from gymnasium import spaces
 
 from .actuator import n_action, per_wheel
 from .config import EnvConfig, build_config_checked, make_base_controller, parse_options
+from .episodes import sample_episode
 from .observation import observation_space
 from .render_snapshot import RENDER_AHEAD_M
-from .scenarios import sample_episode
 from .sim import TruckSim
 from .sim_one import info_one, step_one
 
@@ -83,7 +83,9 @@ def make_sim(config: EnvConfig, n_envs: int, max_episode_steps: int | None = Non
                     controller=make_base_controller(config, n_envs),
                     per_truck_plant=dr is not None and dr.sprung_mass_scale is not None,
                     chunk_steps=config.chunk_steps, max_episode_steps=max_episode_steps,
-                    road_sampling=config.road_sampling, single=single)
+                    road_sampling=config.road_sampling, single=single,
+                    sensors=config.sensors, max_delay_steps=config.max_delay_steps,
+                    lag_states=config.lag_states)
 
 
 def lookahead_m(config: EnvConfig) -> float:
@@ -105,7 +107,8 @@ class FireTruckAttitudeEnv(gym.Env):
         self.action_space = action_space(self.config.action_layout)
         self._pairs = self.config.action_layout == "axle_pairs"
         self.observation_space = observation_space(self.config.observation,
-                                                   self.config.actuator.force_limit_n)
+                                                   self.config.actuator.force_limit_n,
+                                                   self.sim.sensors is None)
         self._renderer: Any = None
         self._figure: Any = None
         self._started = False

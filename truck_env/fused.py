@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -50,6 +51,21 @@ N_MARGIN = 4 * N_WHEELS - 2
 ±roll − max roll (2), ±(ΣF_L − ΣF_R) − r·ΣF (2)."""
 _LEFT = np.array([0, 2, 4])
 _RIGHT = np.array([1, 3, 5])
+
+
+def lagged_plant(ss: Any, lag_s: float, dt_s: float) -> DiscretePlant:
+    """The 24-state ZOH plant [x, U_applied] with the servo lag τ (actuator.with_lag); for
+    τ = 0 the exact limit: the plant sees the command over the step and U_applied⁺ = U_cmd."""
+    if lag_s > 0.0:
+        return DiscretePlant.from_state_space(with_lag(ss, lag_s), dt_s)
+    base = DiscretePlant.from_state_space(ss, dt_s)
+    n = N_STATE + N_WHEELS
+    ad = np.zeros((n, n))
+    ad[:N_STATE, :N_STATE] = base.Ad
+    bd = np.zeros((n, base.Bd.shape[1]))
+    bd[:N_STATE] = base.Bd
+    bd[N_STATE:, :N_WHEELS] = np.eye(N_WHEELS)
+    return DiscretePlant(Ad=ad, Bd=bd, dt_s=dt_s)
 
 
 def fold(ad: np.ndarray, bd: np.ndarray, n_steps: int) -> tuple[np.ndarray, ...]:
@@ -268,14 +284,18 @@ class PlantMaps:
 
     @classmethod
     def build(cls, params: TruckParams, n_sub: int, lag_s: float,
-              spec: OutputSpec, road_sampling: str = "plant") -> PlantMaps:
+              spec: OutputSpec, road_sampling: str = "plant",
+              lagged: bool | None = None) -> PlantMaps:
+        """``lagged``: the 24-state layout with the applied force as a state (default: when
+        ``lag_s > 0``); with ``lag_s = 0`` it is the exact limit τ → 0 (the force follows
+        the command within the plant step), so trucks of one batch may differ in lag."""
         dt = params.sim.plant_dt_s
         ss = state_space(params)
         sensor = SensorModel.from_params(params, ss)
         c, d = sensor.C, sensor.D
-        lagged = lag_s > 0.0
+        lagged = lag_s > 0.0 if lagged is None else lagged
         if lagged:
-            plant = DiscretePlant.from_state_space(with_lag(ss, lag_s), dt)
+            plant = lagged_plant(ss, lag_s, dt)
             # the applied force is the lag state: it enters y through C, not through D
             c_meas = np.hstack([c, d[:, :N_WHEELS]])
             d_meas = np.hstack([np.zeros((N_LINEAR, N_WHEELS)), d[:, N_WHEELS:]])

@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 
 from .actuator import ActuatorParams
+from .episodes import EpisodeSpec, scaled_params
 from .fused import N_SIG, ROAD_SAMPLINGS, Layout, OutputSpec, PlantMaps, term_aggregator
 from .lean import LEAN_MIN_ENVS, LeanCompleter
 from .observation import ObservationConfig
@@ -53,10 +54,12 @@ from .refill import (
     JetPlan,
     RoadBank,
     is_gridded,
+    preview_heights,
 )
 from .reward import REWARD_TERMS, RewardWeights
 from .roads import wheel_road_heights_m
-from .scenarios import EpisodeSpec, scaled_params
+from .sensor_chain import SensorChain
+from .sensor_errors import IDEAL, SensorErrors
 from .sensors import (
     MEAS_SCALE,
     N_LINEAR,
@@ -108,7 +111,9 @@ class TruckSim:
                  obs_config: ObservationConfig, controller: Any = None,
                  per_truck_plant: bool = False, chunk_steps: int | None = None,
                  max_episode_steps: int | None = None, lean: bool | None = None,
-                 road_sampling: str = "plant", single: bool = False) -> None:
+                 road_sampling: str = "plant", single: bool = False,
+                 sensors: SensorErrors = IDEAL, max_delay_steps: int = 0,
+                 lag_states: bool = False) -> None:
         self.params, self.n = params, int(n_envs)
         self.dt = params.sim.plant_dt_s
         self.n_sub = plant_steps_per_control(control_dt_s, self.dt)
@@ -129,7 +134,8 @@ class TruckSim:
         self.k_chunk = chunk_steps
         self.lim = actuator.force_limit_n
         self.spec = OutputSpec(self.lim, params.vehicle.stroke_limit_m, reward, limits)
-        self.nominal = self._build(params)
+        self.lagged = actuator.has_lag or lag_states  # the 24-state layout (lag per truck)
+        self.nominal = self._build(params, actuator.lag_s)
         n, s = self.n, self.nominal.n_states
         self.s = s
         self.lay_c, self.lay_p, self.lay_r = (Layout(s, self.n_road, with_now=True),
@@ -138,7 +144,7 @@ class TruckSim:
         self._enabled = np.array([c in limits.enabled for c in TERMINATIONS[1:]])
         self.per_truck = False
         self.lean = self.n >= LEAN_MIN_ENVS if lean is None else bool(lean)
-        self.lagged = actuator.has_lag
+        self.lagged = actuator.has_lag or lag_states
         self.completer = LeanCompleter(self.lay_c, self.spec,
                                        np.asarray(params.vehicle.tyre_stiffness_n_per_m))
         self._col_now = N_JET + N_WHEELS * self.n_road  # ext column of [sig(k) | 1]
@@ -154,9 +160,14 @@ class TruckSim:
         self.ext_buf[..., -1] = 1.0
         n_prev = obs_config.n_preview
         self.prev_buf = np.zeros((k, n, 2 * n_prev)) if n_prev else None
-        self.noise_std = (None if obs_config.noise_std is None
-                          else np.asarray(obs_config.noise_std))
-        self.noise_buf = np.zeros((k, n, N_MEAS)) if self.noise_std is not None else None
+        # sensors with errors: one reading per plant instant for every consumer; without them
+        # the true measurement is the reading (and the fused and single-truck paths apply)
+        self.sensors = (SensorChain(n, sensors, max_delay_steps)
+                        if not sensors.ideal or max_delay_steps > 0 else None)
+        self.seen = np.zeros((n, N_MEAS))  # the latest reading (sensors only)
+        self._zero_base = np.zeros((n, N_WHEELS))
+        self._ctrl_preview = np.asarray(getattr(controller, "preview_distances_m", ()) or (),
+                                        dtype=float)
         self.p = 0  # slot of the step about to run, shared by all trucks
         self.out = np.zeros((n, self.lay_c.n_out))
         self.terms = np.zeros((n, len(REWARD_TERMS) + 1))
@@ -166,7 +177,6 @@ class TruckSim:
         self.k0 = np.zeros(n, dtype=np.int64)  # value of t at each truck's reset
         self.n_steps = np.ones(n, dtype=np.int64)
         self.specs: list[EpisodeSpec | None] = [None] * n
-        self.noise_rngs: list[np.random.Generator | None] = [None] * n
         self._arms: list[np.ndarray | None] = [None] * n
         self.bank = RoadBank(n)
         self._jet_plan: JetPlan | None = None
@@ -189,7 +199,8 @@ class TruckSim:
         self._any_clipped = False
         self._make_views()
         # the single env's fast path (truck_env.sim_one): N = 1 with the wide product
-        self.one = OneTruck(self) if single and self.n == 1 and not self.lean else None
+        fast = self.sensors is None and not self._ctrl_preview.size
+        self.one = OneTruck(self) if single and self.n == 1 and not self.lean and fast else None
         self._last_terms: list[float] = [0.0] * (len(REWARD_TERMS) + 1)
 
     _VIEWS = ("_obs_meas", "_obs_base", "_obs_prev")
@@ -209,9 +220,9 @@ class TruckSim:
         self.__dict__.update(state)
         self._make_views()
 
-    def _build(self, params: TruckParams) -> PlantMaps:
-        return PlantMaps.build(params, self.n_sub, self.actuator.lag_s, self.spec,
-                               self.road_sampling)
+    def _build(self, params: TruckParams, lag_s: float) -> PlantMaps:
+        return PlantMaps.build(params, self.n_sub, lag_s, self.spec, self.road_sampling,
+                               lagged=self.lagged)
 
     def _narrow(self, maps: PlantMaps) -> tuple[np.ndarray, np.ndarray]:
         """The maps the hot path multiplies by: all columns, or [x⁺ | linear meas] (lean)."""
@@ -247,19 +258,21 @@ class TruckSim:
         """Start new episodes for trucks ``idx`` (a loop over the resetting trucks only), at
         rest in the static equilibrium for the road under the wheels and the initial jet."""
         idx = np.asarray(idx, dtype=np.intp)
-        if any(sp.sprung_mass_scale != 1.0 for sp in specs):
+        lags = [self._lag_of(sp) for sp in specs]
+        if any(sp.sprung_mass_scale != 1.0 or lag != self.actuator.lag_s
+               for sp, lag in zip(specs, lags, strict=True)):
             self._make_per_truck()
         self._jet_plan = None  # the episodes change
         out = self.out.copy()  # the previous outputs may still be referenced by an info
         lay = self.lay_r
-        for i, spec in zip(idx, specs, strict=True):
+        for i, spec, lag in zip(idx, specs, lags, strict=True):
             self.specs[i] = spec
             self.k0[i] = self.t
             self.n_steps[i] = max(1, math.floor(spec.duration_s / self.control_dt + 1e-9))
             maps = self.nominal
             if self.per_truck:
-                if spec.sprung_mass_scale != 1.0:
-                    maps = self._build(scaled_params(self.params, spec.sprung_mass_scale))
+                if spec.sprung_mass_scale != 1.0 or lag != self.actuator.lag_s:
+                    maps = self._build(scaled_params(self.params, spec.sprung_mass_scale), lag)
                 self._w_ctrl[i], self._w_plant[i] = self._narrow(maps)
                 self.static_tyre[i] = self._static(maps)
             road0 = wheel_road_heights_m(spec.road, self.params.vehicle,
@@ -278,12 +291,18 @@ class TruckSim:
             row[:, :self.s] = maps.initial_state(road0, sig0[:, N_SIG:])
             row[:, lay.ext] = np.hstack([sig0[:, N_SIG:], road0, sig0[:, :N_SIG], [[1.0]]])
             out[i] = (row @ maps.w_reset)[0]
-            rng = np.random.default_rng(spec.noise_seed) if self.noise_std is not None else None
-            self.noise_rngs[i] = rng
-            obs_noise = None if rng is None else rng.standard_normal(N_MEAS) * self.noise_std
+            reading = out[i][self.lay_c.meas]
+            if self.sensors is not None:
+                reading = self.seen[i] = self.sensors.reset(
+                    i, np.random.default_rng(spec.noise_seed), reading, spec.sensor_noise_scale,
+                    spec.sensor_bias_scale, spec.sensor_delay_steps)
+            elif spec.sensor_delay_steps:
+                raise ValueError(f"episode asks for a sensor delay of {spec.sensor_delay_steps} "
+                                 "plant steps but the env has exact sensors: give the env "
+                                 "sensors= or a randomization with sensor_delay_steps")
             prev = None if self.prev_buf is None else self._preview(np.array([i]),
                                                                     np.zeros((1, 1)))[0, 0]
-            self._observe_one(i, out[i], obs_noise, prev)
+            self._observe_one(i, out[i], reading, prev)
         self._fill_many(idx, self.p, np.zeros(len(idx), dtype=np.int64))
         self.out = out
         self.terms[idx] = 0.0
@@ -298,10 +317,18 @@ class TruckSim:
             self.one.k0, self.one.n_clip, self.one.code = self.t, 0, 0
             self._last_terms = [0.0] * (len(REWARD_TERMS) + 1)
 
-    def _observe_one(self, i: int, out_row: np.ndarray, noise: np.ndarray | None,
+    def _lag_of(self, spec: EpisodeSpec) -> float:
+        """The episode's servo lag [s] (its own draw or the env's), checked for the layout."""
+        lag = self.actuator.lag_s if spec.actuator_lag_s is None else spec.actuator_lag_s
+        if lag != self.actuator.lag_s and not self.lagged:
+            raise ValueError(f"episode asks for actuator_lag_s = {lag!r} but the env was built "
+                             "without lag states: give the env actuator_lag_s > 0 or a "
+                             "randomization with actuator_lag_s")
+        return lag
+
+    def _observe_one(self, i: int, out_row: np.ndarray, reading: np.ndarray,
                      prev: np.ndarray | None) -> None:
-        m = out_row[self.lay_c.meas]
-        self.obs[i, :N_MEAS] = (m if noise is None else m + noise) / MEAS_SCALE
+        self.obs[i, :N_MEAS] = reading / MEAS_SCALE
         if self.obs_config.include_base_force:
             self.obs[i, self._col_base:self._col_base + N_WHEELS] = 0.0
         if prev is not None:
@@ -339,7 +366,7 @@ class TruckSim:
             self.n_clipped[:] = 0
         self._any_clipped = clipped
         ext = self.ext_buf[p]
-        if self.controller is None:
+        if self.controller is None and self.sensors is None:
             inp = np.concatenate((self.out[:, :self.s], a,
                                   ext[:, :self._col_now] if self.lean else ext), axis=1)
             out = inp @ self._w_ctrl if not self.per_truck else self._apply(inp, self._w_ctrl)
@@ -360,9 +387,7 @@ class TruckSim:
             self._any_code = False
         self.t += 1
         self.p = p + 1
-        meas = out[:, self._sl_meas]
-        if self.noise_buf is not None:
-            meas = meas + self.noise_buf[p]
+        meas = out[:, self._sl_meas] if self.sensors is None else self.seen
         np.divide(meas, MEAS_SCALE, out=self._obs_meas)
         if self._obs_base is not None:
             np.divide(out[:, self._sl_base], self.lim, out=self._obs_base)
@@ -377,21 +402,30 @@ class TruckSim:
         return (1.0 - w) * ext[:, self._sl_road0_ext] + w * ext[:, self._sl_road_ext]
 
     def _substeps(self, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
-        """n plant steps with the base controller called at each (Contract 2)."""
+        """n plant steps with the base controller called at each (Contract 2), each seeing
+        the reading of its plant instant (the sensors' or the true measurement). Without a
+        base controller (imperfect sensors only) the action is the force itself."""
         s, lim = self.s, self.lim
-        residual = (self.actuator.residual_scale * lim) * a
+        ctrl, sensors = self.controller, self.sensors
+        scale = lim if ctrl is None else self.actuator.residual_scale * lim
+        residual = scale * a
         w = ext[:, :N_JET]
         # [sig | 1] measured at the end of each plant step: the start value, held over the
         # control step, then the next value at its end (what the observation reports)
         tail_now = ext[:, self._col_now:self._col_now + N_SIG + 1]
         tail_next = ext[:, -1 - N_SIG:]
         out = self.out
-        meas = out[:, self._sl_meas]
+        meas = out[:, self._sl_meas] if sensors is None else self.seen
         last = self.n_sub - 1
         for j in range(self.n_sub):
             tail = tail_next if j == last else tail_now
             sig = tail[:, :N_SIG]
-            base = self.controller.compute(meas)
+            if ctrl is None:
+                base = self._zero_base
+            elif self._ctrl_preview.size:
+                base = ctrl.compute(meas, self._controller_preview(j))
+            else:
+                base = ctrl.compute(meas)
             u = np.add(base, residual)
             np.minimum(u, lim, out=u)
             np.maximum(u, -lim, out=u)
@@ -410,9 +444,25 @@ class TruckSim:
                 meas = np.concatenate((out[:, s:], applied, sig), axis=1)
             else:
                 meas = out[:, self._sl_meas]
+            if sensors is not None:
+                meas = sensors.read(meas)
+        if sensors is not None:
+            self.seen = meas
         if self.lean:
             out = self.completer.complete(out, applied, sig, road, base, self.static_tyre)
         return out
+
+    def _controller_preview(self, j: int) -> np.ndarray:
+        """(N, 1 + 2P) [speed, left heights, right heights] [m/s, m] at the distances of
+        ``controller.preview_distances_m`` ahead of the front axle where plant step j of this
+        control step samples the road (distance 0 = the front wheels' coming road input)."""
+        idx = np.arange(self.n)
+        t = (self.k.astype(float) * self.control_dt + j * self.dt)[:, None]
+        front = self.start_m[:, None] + self.speed[:, None] * t
+        roads = [sp.road if sp is not None else None for sp in self.specs]
+        heights = preview_heights(self.bank, roads, idx, front[..., None]
+                                  + self._ctrl_preview)[:, 0]
+        return np.concatenate((self.speed[:, None], heights), axis=1)
 
     def _apply(self, inp: np.ndarray, w: np.ndarray) -> np.ndarray:
         if w.ndim == 2:

@@ -1,7 +1,7 @@
-"""The batched core's refills: precomputed road, jet, pose, preview and noise inputs.
+"""The batched core's refills: precomputed road, jet, pose and preview inputs.
 
-Functions of a :class:`truck_env.sim.TruckSim` (its buffers ``ext_buf``, ``prev_buf``,
-``noise_buf``), split from :mod:`truck_env.sim` to keep that module about stepping; the
+Functions of a :class:`truck_env.sim.TruckSim` (its buffers ``ext_buf``, ``prev_buf``), split
+from :mod:`truck_env.sim` to keep that module about stepping; the
 batched arithmetic itself is in :mod:`truck_env.refill`.
 """
 
@@ -15,7 +15,6 @@ from .fused import N_SIG
 from .params import N_WHEELS
 from .plant import N_JET
 from .refill import JetPlan, jet_signals, preview_heights, road_heights
-from .sensors import N_MEAS
 
 if TYPE_CHECKING:
     from .sim import TruckSim
@@ -67,11 +66,6 @@ def fill_many(sim: TruckSim, idx: np.ndarray, slot0: int, k_start: np.ndarray) -
                                                    ).transpose(1, 0, 2)
     if sim.one is not None:
         sim.one.prefold(sim, slot0)
-    if sim.noise_buf is not None:
-        for i in idx:
-            rng = sim.noise_rngs[i]
-            assert rng is not None
-            sim.noise_buf[slot0:, i] = rng.standard_normal((m, N_MEAS)) * sim.noise_std
 
 
 def fill_road(sim: TruckSim, idx: np.ndarray, t_ctrl: np.ndarray, ext: np.ndarray,

@@ -239,13 +239,10 @@ def step_one(sim: TruckSim, action: Any, n_clip: int) -> list[float]:
         one.code = 0
     sim.t += 1
     sim.p = p + 1
-    if sim.controller is None and sim.noise_buf is None:
+    if sim.controller is None:
         sim._obs_meas[0] = full[one.n_out:]
     else:
-        meas = out[sim._sl_meas]
-        if sim.noise_buf is not None:
-            meas = meas + sim.noise_buf[p, 0]
-        np.divide(meas, MEAS_SCALE, out=sim._obs_meas[0])
+        np.divide(out[sim._sl_meas], MEAS_SCALE, out=sim._obs_meas[0])
     if sim._obs_base is not None:
         np.divide(out[sim._sl_base], sim.lim, out=sim._obs_base[0])
     if sim.prev_buf is not None:

@@ -38,8 +38,8 @@ from gymnasium.vector.utils import batch_space
 from .blas import BlasThreads
 from .config import build_config_checked, parse_options
 from .env import action_space, check_action, lookahead_m, make_sim
+from .episodes import sample_episode
 from .observation import observation_space
-from .scenarios import sample_episode
 
 
 def _with_masks(info: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
@@ -78,7 +78,8 @@ class FireTruckAttitudeVectorEnv(VectorEnv):
         self.single_action_space = action_space(self.config.action_layout)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.single_observation_space = observation_space(
-            self.config.observation, self.config.actuator.force_limit_n)
+            self.config.observation, self.config.actuator.force_limit_n,
+            self.sim.sensors is None)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self._rngs: list[np.random.Generator] | None = None
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
