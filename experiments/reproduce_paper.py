@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import multiprocessing
 import os
-import sys
 import time
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor, wait
@@ -71,6 +70,8 @@ class HarnessConfig:
     agent_path: str | None = None
     """A saved agent (stem or file) for the agent row; None: the shipped one if present."""
     env_id: str = ENV_ID
+    robustness: bool = True
+    """Run the robustness suite too (experiments.robustness; off with --quick)."""
 
     def __post_init__(self) -> None:
         if not self.seeds:
@@ -87,7 +88,7 @@ class HarnessConfig:
 
 def quick_config(**changes: Any) -> HarnessConfig:
     """The ``--quick`` configuration: 2 road seeds, 1 sensitivity seed, 2 points per sweep."""
-    base = {"seeds": (0, 1), "sensitivity_seeds": (0,), "quick": True}
+    base = {"seeds": (0, 1), "sensitivity_seeds": (0,), "quick": True, "robustness": False}
     return HarnessConfig(**{**base, **changes})
 
 
@@ -137,29 +138,29 @@ def run_batches(batches: Sequence[list[Slot]], env_id: str, jobs: int,
 
     Workers are *spawned*, not forked: a fork after torch (the agent) has started its thread
     pool deadlocks the child's torch calls (seen here)."""
-    from tqdm import tqdm
+    from agents.progress import Progress  # no dependency (a core install has no tqdm)
 
     total = sum(len(b) for b in batches)
     out: list[BatchResult] = []
-    with tqdm(total=total, desc="episodes", unit="ep", disable=not progress, file=sys.stderr,
-              bar_format="{l_bar}{bar}| {n:.0f}/{total} [{elapsed}<{remaining}]") as bar:
-        if jobs == 1 or len(batches) == 1:
-            for b in batches:
-                out.append(run_slots(b, env_id, progress=bar.update, agent_path=agent_path))
-        else:
-            ctx = multiprocessing.get_context("spawn")
-            with ctx.Manager() as manager, \
-                    ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
-                queue = manager.Queue()
-                pending = {pool.submit(run_slots, b, env_id, None, queue, agent_path)
-                           for b in batches}
-                while pending:
-                    done, pending = wait(pending, timeout=PROGRESS_POLL_S)
-                    while not queue.empty():
-                        bar.update(queue.get())
-                    out += [f.result() for f in done]
+    bar = Progress(max(total, 1), "episodes", "episodes", enabled=progress)
+    if jobs == 1 or len(batches) == 1:
+        for b in batches:
+            out.append(run_slots(b, env_id, progress=bar.update, agent_path=agent_path))
+    else:
+        ctx = multiprocessing.get_context("spawn")
+        with ctx.Manager() as manager, \
+                ProcessPoolExecutor(max_workers=jobs, mp_context=ctx) as pool:
+            queue = manager.Queue()
+            pending = {pool.submit(run_slots, b, env_id, None, queue, agent_path)
+                       for b in batches}
+            while pending:
+                done, pending = wait(pending, timeout=PROGRESS_POLL_S)
                 while not queue.empty():
                     bar.update(queue.get())
+                out += [f.result() for f in done]
+            while not queue.empty():
+                bar.update(queue.get())
+    bar.close()
     return out
 
 
@@ -346,6 +347,8 @@ def reproduce(cfg: HarnessConfig, out: Path, progress: bool = True,
             readme += f"\n![{alt}]({fig})\n"
         facts["figures"] = [p.name for p in figs]
     facts["figures_time_s"] = time.perf_counter() - t_fig
+    if cfg.robustness:
+        readme += "\n" + robustness_section(cfg, out, facts, progress, echo)
     (out / "README_tables.md").write_text(readme)
     doc = results_json(res, tabs, cfg, facts, sweeps)
     report.write_json(doc, out / "results.json")
@@ -354,6 +357,33 @@ def reproduce(cfg: HarnessConfig, out: Path, progress: bool = True,
               f"{facts['wall_time_s']:.1f} s ({cfg.jobs} jobs), figures "
               f"{facts['figures_time_s']:.1f} s; written to {out}/")
     return doc
+
+
+def robustness_section(cfg: HarnessConfig, out: Path, facts: dict[str, Any], progress: bool,
+                       echo: bool) -> str:
+    """Run the suite on the harness' road seeds with every shipped agent (if agents are
+    wanted), write its files into ``out``; its README matrix (Markdown)."""
+    from . import robustness, robustness_report
+    from .conditions import CONDITIONS
+
+    agents: tuple[str, ...] = ()
+    if cfg.include_agent:
+        try:
+            from agents import available_pretrained
+        except ImportError:
+            available_pretrained = tuple  # type: ignore[assignment]
+        agents = tuple(available_pretrained())
+    runs, rfacts = robustness.run_suite(list(CONDITIONS.values()), cfg.seeds, agents=agents,
+                                        jobs=cfg.jobs, progress=progress, env_id=cfg.env_id)
+    robustness_report.write(runs, rfacts, out, figure=cfg.figures)
+    facts["robustness"] = {k: v for k, v in rfacts.items() if k != "batch_times_s"}
+    if echo:
+        print("\n" + report.to_text(robustness_report.matrix(runs)))
+    md = report.to_markdown(robustness_report.matrix(runs), "####")
+    if cfg.figures:
+        fig = Path(os.path.relpath(out / "robustness.png", Path.cwd())).as_posix()
+        md += f"\n![Robustness heatmap: J / J_MADRC per controller and condition]({fig})\n"
+    return md
 
 
 def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
@@ -372,6 +402,8 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                    help="a saved agent (stem, .zip or .json) for the agent row instead of the "
                         "shipped one")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-robustness", action="store_true",
+                   help="skip the robustness suite (also skipped by --quick)")
     return p.parse_args(argv)
 
 
@@ -379,12 +411,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
     changes: dict[str, Any] = {"jobs": args.jobs, "figures": not args.no_figures,
                                "include_agent": not args.no_agent, "agent_path": args.agent}
+    if args.no_robustness:
+        changes["robustness"] = False
     if args.seeds is not None:
         if args.seeds < 1:
             raise SystemExit(f"--seeds = {args.seeds} must be >= 1")
         changes["seeds"] = tuple(range(args.seeds))
     cfg = quick_config(**changes) if args.quick else HarnessConfig(**changes)
-    reproduce(cfg, args.out, progress=not args.no_progress)
+    from .cases import AgentLoadError
+
+    try:
+        reproduce(cfg, args.out, progress=not args.no_progress)
+    except AgentLoadError as exc:  # an agent asked for by --agent must not be dropped
+        raise SystemExit(f"error: {exc}") from exc
     return 0
 
 

@@ -1,0 +1,68 @@
+"""The robustness suite on a tiny grid (issue 10.2): conditions, runs, statistics, files."""
+
+from __future__ import annotations
+
+import json
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import truck_env  # noqa: F401
+from experiments import robustness, robustness_report
+from experiments.conditions import CONDITIONS, QUICK_CONDITIONS, env_kwargs_of, only
+
+
+def test_every_condition_builds_an_env_and_names_what_it_changes() -> None:
+    assert list(CONDITIONS)[0] == "nominal" and "everything" in CONDITIONS
+    for cond in CONDITIONS.values():
+        env = gym.make("FireTruckAttitude-v0", base_controller="madrc",
+                       scenario_kwargs=dict(cond.scenario_kwargs), **env_kwargs_of(cond))
+        env.reset(seed=0)
+        env.step(np.zeros(6))
+    assert not CONDITIONS["lag_20ms"].plant_known and CONDITIONS["speed_5"].plant_known
+    with pytest.raises(TypeError, match="unknown randomisation field"):
+        only(wind_mps=(1.0, 2.0))
+
+
+def test_cost_and_interval_are_pure_functions_of_the_runs() -> None:
+    s = {"heave_rms": 2.0, "pitch_rms": 1.0, "roll_rms": 4.0}
+    assert robustness.cost_j(s, s) == 3.0
+    assert robustness.cost_j({"heave_rms": 1.0, "pitch_rms": 1.0, "roll_rms": 1.0}, s) == \
+        pytest.approx(0.5 + 1.0 + 0.25)
+    j = np.array([0.5, 0.6, 0.4, 0.55])
+    cell = robustness.Cell("nominal", "x", j, np.ones(4), 2 * j, np.ones(4), 0, 0)
+    assert cell.ratio == pytest.approx(0.5) and cell.wins == 4
+    lo, hi = cell.interval()
+    assert lo == pytest.approx(0.5) and hi == pytest.approx(0.5)  # a constant ratio
+    noisy = robustness.Cell("nominal", "x", j, np.ones(4), j[::-1], np.ones(4), 0, 0)
+    lo, hi = noisy.interval()
+    assert lo < noisy.ratio < hi
+
+
+def test_tiny_suite_runs_baselines_and_an_agent_and_writes_every_file(tmp_path) -> None:
+    from agents import available_pretrained
+
+    conds = [CONDITIONS[n] for n in QUICK_CONDITIONS]
+    agents = available_pretrained()[:1]
+    runs, facts = robustness.run_suite(conds, [0, 1], ("passive", "madrc"), agents, jobs=1,
+                                       progress=False)
+    assert facts["n_episodes"] == len(conds) * 2 * (2 + len(agents))
+    cells = robustness.cells(runs, robustness_report.STROKE_LIMIT_M)
+    for c in cells:
+        if c.controller == "passive":
+            np.testing.assert_allclose(c.j, 3.0)
+        if c.controller == "madrc":
+            assert c.ratio == 1.0 and c.wins == 0
+        assert np.all(np.isfinite(c.j)) and c.j.size == 2
+    # the conditions change the outcome: MADRC's J differs from the nominal one
+    jm = {c.condition: c.j_madrc.mean() for c in cells}
+    assert jm["lag_20ms"] != pytest.approx(jm["nominal"], rel=1e-3)
+    assert jm["noise"] != pytest.approx(jm["nominal"], rel=1e-3)
+    paths = robustness_report.write(runs, facts, tmp_path)
+    assert {p.name for p in paths} == {"robustness.md", "robustness.csv", "robustness.json",
+                                       "robustness.png", "robustness_matrix.md",
+                                       "robustness_matrix.csv"}
+    doc = json.loads((tmp_path / "robustness.json").read_text())
+    assert len(doc["cells"]) == len(cells) and doc["conditions"][0]["name"] == "nominal"
+    assert "J / J_MADRC" in (tmp_path / "robustness.md").read_text()
