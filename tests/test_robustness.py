@@ -14,7 +14,7 @@ from experiments.conditions import CONDITIONS, QUICK_CONDITIONS, env_kwargs_of, 
 
 
 def test_every_condition_builds_an_env_and_names_what_it_changes() -> None:
-    assert list(CONDITIONS)[0] == "nominal" and "everything" in CONDITIONS
+    assert next(iter(CONDITIONS)) == "nominal" and "everything" in CONDITIONS
     for cond in CONDITIONS.values():
         env = gym.make("FireTruckAttitude-v0", base_controller="madrc",
                        scenario_kwargs=dict(cond.scenario_kwargs), **env_kwargs_of(cond))

@@ -1,13 +1,17 @@
 # PPO residual on MADRC made for the robustness suite (experiments/robustness.py, issue 10):
 # the shipped recipe's policy (one action per axle, left-right mirror invariant, linear actor,
 # gSDE; agents/configs/ppo_pairs_mirror.yaml) trained on episodes drawn over the suite's ranges:
-# actuator lag 0-40 ms, sensor noise 0-3x and bias 0-1x the realistic level with 0-5 ms delay,
+# actuator lag 0-40 ms, sensor noise 0-3x the realistic level with 0-5 ms delay (no sensor bias:
+# with the realistic force-sensor offsets MADRC's observer, which reads the measured forces,
+# holds pitch offsets of ~0.35 deg, and training on them made the nominal J 80-120 % worse
+# than MADRC's within 0.5 M steps; without the bias the same recipe learns, and the suite's
+# bias condition is then a test of generalisation),
 # sprung mass +-10 %, boom and monitor pose, flow 0-120 L/s, speed 3-20 km/h, roads of the
 # calibrated roughness and ISO classes B-D; a quarter of the episodes exactly nominal.
 # The env the agent is evaluated in is env_kwargs (exact sensors, no lag); the training envs
 # add train_env_kwargs (realistic sensors whose scales each episode draws, and the lag states).
 FireTruckAttitude-v0:
-  n_timesteps: !!float 2e6
+  n_timesteps: !!float 1.5e6
   policy: MlpPolicy
   n_envs: 64
   vec_env: native
@@ -33,7 +37,7 @@ FireTruckAttitude-v0:
       sprung_mass_scale: [0.9, 1.1]
       actuator_lag_s: [0.0, 0.04]
       sensor_noise_scale: [0.0, 3.0]
-      sensor_bias_scale: [0.0, 1.0]
+      sensor_bias_scale: [0.0, 0.0]
       sensor_delay_steps: [0, 5]
   # Per-episode draws; reward_scale balances the roads' costs (each ISO class doubles the rms,
   # the cost is quadratic: x1/4 per class above the calibrated road, which is about class A).
