@@ -6,6 +6,8 @@ Prints the attitude every second and the static solution it settles to. Run with
 
 from __future__ import annotations
 
+import argparse
+
 import numpy as np
 
 from truck_env import plant, spray
@@ -13,7 +15,9 @@ from truck_env.params import table1_params
 from truck_env.profiles import StepFlow
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
+    argparse.ArgumentParser(prog="python -m experiments.demo",
+                            description=__doc__.splitlines()[0]).parse_args(argv)
     params = table1_params()
     dp = plant.discretise(params)
     pose = spray.BoomPose.nominal(params.boom)

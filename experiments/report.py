@@ -53,7 +53,8 @@ class Table:
 
 
 def fmt(value: Cell, digits: int = 3) -> str:
-    """A cell as text: floats with ``digits`` decimals, None/NaN as an empty string."""
+    """A cell as text: floats with ``digits`` decimals (below 0.1 in magnitude with ``digits``
+    significant digits instead, so that 0.00042 does not print as 0.000), None/NaN empty."""
     if value is None:
         return ""
     if isinstance(value, bool):
@@ -61,6 +62,8 @@ def fmt(value: Cell, digits: int = 3) -> str:
     if isinstance(value, float | np.floating):
         if not math.isfinite(value):
             return "" if math.isnan(value) else str(value)
+        if value != 0.0 and abs(value) < 0.1:
+            return f"{value:.{digits}g}"
         return f"{value:.{digits}f}"
     return str(value)
 

@@ -241,6 +241,20 @@ def parameters_markdown(params: dict[str, Any], heading: str = "####") -> str:
     return "\n".join(lines) + "\n"
 
 
+def axle_marks(case: str) -> list[tuple[float, str]]:
+    """(time [s], label) at which the front, middle and rear axle reach the case's obstacle."""
+    from truck_env.params import VehicleParams
+    from truck_env.scenarios import make_scenario
+
+    sc = make_scenario(CASES[case].scenario)
+    start = dict(sc.road_kwargs)["start_m"]
+    v = VehicleParams()
+    behind = {"front": 0.0, "middle": v.front_axle_m + v.middle_axle_m,
+              "rear": v.front_axle_m + v.rear_axle_m}
+    return [((start - sc.start_distance_m + d) / sc.speed_m_s, f"{name} axle")
+            for name, d in behind.items()]
+
+
 def make_figures(res: tables.Results, sweeps: Sequence[Sweep], out: Path) -> list[Path]:
     """Figures 4–9 and 13–14 analogues (first seed of each case) and the sensitivity plot."""
     def trajs(case: str) -> dict[str, Any]:
@@ -268,7 +282,7 @@ def make_figures(res: tables.Results, sweeps: Sequence[Sweep], out: Path) -> lis
             paths.append(figures.plot_quantity(
                 tr, q, out / f"{fig}{sub}_{case}_{q}.png",
                 f"{q}, triangular obstacle {case.split('_', 1)[1].replace('_', ' ')}",
-                exclude_before_s=CASES[case].settle_s))
+                exclude_before_s=CASES[case].settle_s, marks=axle_marks(case)))
     series = {}
     case = "paper_random"
     for sw in sweeps:
@@ -279,7 +293,8 @@ def make_figures(res: tables.Results, sweeps: Sequence[Sweep], out: Path) -> lis
                   for v in sw.variants] for q in tables.QUANTITIES}
         series[sw.label] = (xs, ys)
     paths.append(figures.plot_sensitivity(series, out / "sensitivity.png",
-                                          frozenset(s.label for s in sweeps if s.log_x)))
+                                          frozenset(s.label for s in sweeps if s.log_x),
+                                          {s.label: s.nominal_x for s in sweeps}))
     return paths
 
 

@@ -46,6 +46,8 @@ class Sweep:
     note: str = ""
     log_x: bool = False
     """Plot the swept value on a log axis (geometric sweeps)."""
+    nominal_x: float = 1.0
+    """The swept value of the Table 2 case (the factor-1 point), in the label's unit."""
 
 
 FLOW_FACTORS = (0.0, 0.5, 1.0, 1.5, 2.0)
@@ -94,12 +96,14 @@ def default_sweeps(quick: bool = False) -> list[Sweep]:
             Variant(f"max_flow_lps={f * q0:g}", f * q0,
                     scenario_kwargs=(("max_flow_lps", f * q0),))
             for f in FLOW_FACTORS[pick]),
-            "peak of the sinusoidal flow; the jet force grows with its square"),
+            "peak of the sinusoidal flow; the jet force grows with its square",
+            nominal_x=q0),
         Sweep("roughness", "road rms [mm]", tuple(
             Variant(f"road_rms_m={f * r0:.6g}", road_rms_mm(road_rms_m=f * r0),
                     scenario_kwargs=(("road_rms_m", f * r0),))
             for f in ROUGHNESS_FACTORS[pick]),
-            "rms elevation of the white-noise road", log_x=True),
+            "rms elevation of the white-noise road", log_x=True,
+            nominal_x=road_rms_mm(road_rms_m=r0)),
         Sweep("bandwidth", "bandwidth / fitted [-]", tuple(
             _bandwidth_variant(f) for f in BANDWIDTH_FACTORS[pick]),
             "omega_c and omega_o of ADRC and MADRC alike, each channel scaled from the fitted "

@@ -185,11 +185,13 @@ def benchmark(params: TruckParams, sizes: tuple[int, ...] = (1, 64, 4096),
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--part", choices=("all", "sweep", "lqr", "stability", "bench"),
-                    default="all")
+                    default="all", help="which study to run (default all)")
     ap.add_argument("--controller", default="madrc",
-                    choices=("adrc", "madrc", "conventional", "ladrc", "lmadrc"))
+                    choices=("adrc", "madrc", "conventional", "ladrc", "lmadrc"),
+                    help="the ADRC-family controller of the bandwidth sweep (default madrc)")
     ap.add_argument("--params", default="table1_params",
-                    choices=("table1_params", "jp32g_test_vehicle"))
+                    choices=("table1_params", "jp32g_test_vehicle"),
+                    help="the truck: Table 1 (default) or the Table 4 test vehicle")
     args = ap.parse_args(argv)
     params = getattr(params_mod, args.params)()
     if args.part in ("all", "sweep"):

@@ -190,8 +190,14 @@ class FireTruckAttitudeEnv(gym.Env):
         return None
 
     def _show(self, frame: np.ndarray) -> None:
+        import matplotlib
         import matplotlib.pyplot as plt  # lazy
 
+        if self._figure is None and not matplotlib.get_backend().lower().startswith(
+                ("qt", "tk", "gtk", "wx", "macosx", "nbagg", "webagg")):
+            gym.logger.warn(f"render_mode='human': matplotlib backend "
+                            f"{matplotlib.get_backend()!r} cannot open a window (no display?); "
+                            "nothing is shown. Use render_mode='rgb_array' to get frames.")
         if self._figure is None:
             plt.ion()
             self._figure = plt.figure("FireTruckAttitude-v0")

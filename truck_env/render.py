@@ -419,7 +419,7 @@ class TruckRenderer:
         row0 = max(0, (strip - 2 * line_h) // 2)
         col = round(0.012 * self.width)
         glyphs.paste(img, row0, col,
-                     f"t {s['time_s']:6.2f} s   v {s['speed_m_s']:5.2f} m/s   "
+                     f"t {s['time_s']:6.2f} s   v {3.6 * s['speed_m_s']:5.1f} km/h   "
                      f"jet {s['jet_force_n'] / 1e3:5.2f} kN   flow {s['flow_lps']:5.1f} L/s",
                      dark)
         line = (f"heave {1e3 * s['heave_m']:+6.1f} mm   "
