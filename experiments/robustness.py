@@ -62,9 +62,10 @@ class Run:
 
 
 def _agent(name: str) -> Any:
-    from agents import load_pretrained
+    """A shipped agent by name, or an exported one by stem or file (agents.resolve_policy)."""
+    from agents.registry import resolve_policy
 
-    return load_pretrained(name)
+    return resolve_policy(name)[0]
 
 
 def run_condition(cond: Condition, seeds: Sequence[int], controllers: Sequence[str] = (),
@@ -228,12 +229,15 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     p = argparse.ArgumentParser(prog="python -m experiments.robustness",
                                 description="Every controller and agent off the ideal point.")
     p.add_argument("--seeds", type=int, default=16,
-                   help="held-out road seeds 0..N-1 (default 16)")
+                   help="the first N road seeds of the set (default 16: the held-out 0..15)")
     p.add_argument("--conditions", default=None,
                    help=f"comma-separated names (default all): {', '.join(CONDITIONS)}")
     p.add_argument("--agents", default=None,
-                   help="comma-separated shipped agent names (default: every shipped agent; "
-                        "'none' for none)")
+                   help="comma-separated shipped agent names or exported agents' stems "
+                        "(default: every shipped agent; 'none' for none)")
+    p.add_argument("--validation", action="store_true",
+                   help="run on the validation road seeds (agents.seeds, for model "
+                        "selection) instead of the held-out ones")
     p.add_argument("--quick", action="store_true",
                    help=f"conditions {', '.join(QUICK_CONDITIONS)} on 4 roads")
     p.add_argument("--out", type=Path, default=Path("results"), help="output folder")
@@ -264,11 +268,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parse_args(argv)
     if args.seeds < 1 or args.jobs < 1:
         raise SystemExit(f"--seeds = {args.seeds} and --jobs = {args.jobs} must be >= 1")
+    from agents.seeds import HELD_OUT_ROAD_SEEDS, VALIDATION_ROAD_SEEDS
+
     names = selected(args.conditions, list(CONDITIONS), "condition(s)")
-    seeds = range(args.seeds)
-    if args.quick:
-        names, seeds = (names if args.conditions else list(QUICK_CONDITIONS)), range(4)
-    agents = selected(args.agents, available_pretrained(), "agent(s)")
+    pool = VALIDATION_ROAD_SEEDS if args.validation else HELD_OUT_ROAD_SEEDS
+    n = 4 if args.quick else args.seeds
+    if n > len(pool):
+        raise SystemExit(f"--seeds = {n}: at most {len(pool)} road seeds in this set")
+    seeds = pool[:n]
+    if args.quick and not args.conditions:
+        names = list(QUICK_CONDITIONS)
+    agents = (list(available_pretrained()) if args.agents is None
+              else [] if args.agents.strip() == "none"
+              else [a.strip() for a in args.agents.split(",") if a.strip()])
     runs, facts = run_suite([CONDITIONS[n] for n in names], list(seeds), agents=agents,
                             jobs=args.jobs, progress=not args.no_progress)
     paths = robustness_report.write(runs, facts, args.out)
