@@ -30,8 +30,8 @@ from .seeds import HELD_OUT_ROAD_SEEDS
 
 TABLE2_SCENARIO = "paper_random"
 TABLE5_SCENARIOS = ("bump_one_side", "bump_two_sides")
-BAR_IMPROVEMENT = 0.20  # J at least 20 % below MADRC
-BAR_FORCE_RATIO = 1.20  # actuator-force RMS at most 20 % above MADRC
+BAR_IMPROVEMENT = 0.25  # J at least 25 % below MADRC (issue 10's nominal bar)
+BAR_FORCE_RATIO = 1.25  # actuator-force RMS at most 25 % above MADRC (issue 10)
 RECORDED = (*ATTITUDE_KEYS, FORCE_KEY)
 PTP_ROUNDING = 1e-9
 """A peak-to-peak above MADRC's by less than this fraction of the passive one is rounding, not
