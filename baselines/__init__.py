@@ -1,6 +1,7 @@
-"""Scripted baseline controllers: passive, (M)ADRC, conventional ADRC, LADRC, LQR.
+"""Scripted baseline controllers: passive, (M)ADRC, conventional ADRC, LADRC, LQR,
+preview-LQR; and the clairvoyant reference ``OracleLQController`` (not causal).
 
-Each is a plant-rate :class:`Controller` (``make_controller``) and, wrapped in
+Each registered one is a plant-rate :class:`Controller` (``make_controller``) and, wrapped in
 :class:`ControllerPolicy`, an SB3-style policy. See :mod:`baselines.registry` for the list.
 """
 
@@ -9,12 +10,23 @@ from .base import Controller, PassiveController
 from .fal import fal, fal_float
 from .gains import LinearADRCGains, LQRGains, NonlinearADRCGains, PassiveGains
 from .lqr import LQRController
+from .oracle_lq import OracleLQController, OracleLQGains, OraclePlan
 from .policy import ControllerPolicy
-from .registry import CONTROLLERS, GAINS, default_gains, make_controller
+from .preview_lqr import PreviewLQRController, PreviewLQRGains
+from .registry import (
+    CONTROLLERS,
+    GAINS,
+    PREVIEW_CONTROLLERS,
+    PREVIEW_GAINS,
+    default_gains,
+    make_controller,
+)
 
 __all__ = [
     "CONTROLLERS",
     "GAINS",
+    "PREVIEW_CONTROLLERS",
+    "PREVIEW_GAINS",
     "ADRCController",
     "Controller",
     "ControllerPolicy",
@@ -22,8 +34,13 @@ __all__ = [
     "LQRGains",
     "LinearADRCGains",
     "NonlinearADRCGains",
+    "OracleLQController",
+    "OracleLQGains",
+    "OraclePlan",
     "PassiveController",
     "PassiveGains",
+    "PreviewLQRController",
+    "PreviewLQRGains",
     "adrc_step",
     "allocation_matrix",
     "default_gains",

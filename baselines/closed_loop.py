@@ -7,6 +7,13 @@ Timing at plant step k (plant dt): the controller, called every ``n_hold`` plant
 sees ``meas_k`` = the state x_k, the vertical acceleration and the *applied* actuator force of
 the last plant step, the jet force and pose acting over the coming step; its desired force is
 saturated at ±``force_limit_n`` and held for ``n_hold`` plant steps.
+
+Road preview (the env's interface): a controller with the attribute
+``preview_distances_m`` (ascending distances ahead of the front axle, ≥ 0 [m]) is called as
+``compute(meas, preview)`` with ``preview`` (n, 1 + 2P) = [speed [m/s], left-track heights at
+the P distances, right-track heights] [m], for the front-axle position at which plant step k
+samples its road (distance 0 = the front wheels' road input of the coming step); give the
+road with ``preview=RoadPreview(...)``.
 """
 
 from __future__ import annotations
@@ -42,6 +49,35 @@ from .registry import make_controller
 
 DEFAULT_FORCE_LIMIT_N = 25_000.0
 """Actuator limit per wheel [N]; the env's default (truck_env.actuator)."""
+
+
+@dataclass(frozen=True)
+class RoadPreview:
+    """The road ahead for a previewing controller: profile, constant speed [m/s], front-axle
+    distance at step 0 [m] (the same that give ``road_m``, see :func:`road_under_wheels`)."""
+
+    road: Road
+    speed_m_s: float
+    start_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.speed_m_s) and self.speed_m_s >= 0.0):
+            raise ValueError(f"RoadPreview.speed_m_s = {self.speed_m_s!r} is outside the "
+                             "allowed range [0, inf) m/s")
+        if not math.isfinite(self.start_m):
+            raise ValueError(f"RoadPreview.start_m = {self.start_m!r} must be finite [m]")
+
+    def samples(self, distances_m: tuple[float, ...], n_steps: int, dt_s: float
+                ) -> np.ndarray:
+        """(n_steps, 1 + 2P): [speed, left heights, right heights] at every plant step."""
+        d = np.asarray(distances_m, dtype=float)
+        if d.ndim != 1 or d.size == 0 or np.any(d < 0) or np.any(np.diff(d) <= 0):
+            raise ValueError(f"preview_distances_m = {distances_m!r} must be ascending "
+                             "distances >= 0 m")
+        front = self.start_m + self.speed_m_s * dt_s * np.arange(n_steps)
+        h = np.asarray(self.road.heights_m(front[:, None] + d))  # (T, P, 2)
+        return np.concatenate([np.full((n_steps, 1), self.speed_m_s), h[..., 0], h[..., 1]],
+                              axis=1)
 
 
 @dataclass(frozen=True)
@@ -86,7 +122,8 @@ def simulate(controller: Controller, params: TruckParams, road_m: np.ndarray,
              jet_force_n: np.ndarray, pose: BoomPose | None = None,
              force_limit_n: float = DEFAULT_FORCE_LIMIT_N,
              x0: np.ndarray | None = None,
-             record_controller_state: bool = False) -> ClosedLoopResult:
+             record_controller_state: bool = False,
+             preview: RoadPreview | None = None) -> ClosedLoopResult:
     """Run ``controller`` on the exact discrete plant at ``params.sim.plant_dt_s``.
 
     ``road_m`` (T, 6) or (T, n, 6) [m]; ``jet_force_n`` (T,) or (T, n) [N]; ``pose`` held
@@ -94,6 +131,8 @@ def simulate(controller: Controller, params: TruckParams, road_m: np.ndarray,
     at rest in the static equilibrium on the first road sample under the first jet force
     (as the env starts its episodes; pass zeros to switch a jet on at t = 0).
     The controller's ``dt_s`` must be a whole multiple of the plant step; it is reset first.
+    ``preview``: the road ahead, required by (and only given to) a controller with
+    ``preview_distances_m`` (module docstring).
     """
     dt = params.sim.plant_dt_s
     n = controller.n_envs
@@ -139,6 +178,13 @@ def simulate(controller: Controller, params: TruckParams, road_m: np.ndarray,
     # the first measurement sees the first road and jet samples (the env's convention)
     inputs_prev = np.concatenate([np.zeros((n, N_WHEELS)), road[0], w[0]], axis=1)
     meas = np.zeros((n, N_MEAS))
+    distances = getattr(controller, "preview_distances_m", None)
+    ahead = None
+    if distances is not None:
+        if preview is None:
+            raise ValueError(f"{getattr(controller, 'name', controller)} has "
+                             "preview_distances_m: simulate needs preview=RoadPreview(...)")
+        ahead = preview.samples(tuple(distances), t_steps, dt)
     controller.reset()
     u_des = np.zeros((n, N_WHEELS))
     for k in range(t_steps):
@@ -148,7 +194,8 @@ def simulate(controller: Controller, params: TruckParams, road_m: np.ndarray,
         meas[:, I_FLOW] = flow[k]
         meas[:, I_POSE] = pose_vals
         if k % n_hold == 0:
-            u_des = controller.compute(meas)
+            u_des = (controller.compute(meas) if ahead is None else
+                     controller.compute(meas, np.repeat(ahead[k:k + 1], n, axis=0)))
             u_app = np.clip(u_des, -force_limit_n, force_limit_n)
         inputs = np.concatenate([u_app, road[k], w[k]], axis=1)
         x = x @ ad_t + inputs @ bd_t

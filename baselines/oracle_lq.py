@@ -63,8 +63,9 @@ class OracleLQGains(_Gains):
     front's slope is dJ/dF = −λ."""
     max_iterations: int = 200
     """Reweighting (and active-set) iterations at most [-]."""
-    tolerance: float = 1e-9
-    """Relative change of Φ at which the iteration stops [-]."""
+    tolerance: float = 1e-6
+    """The iteration stops when the RMS values its weights come from match those of their
+    solution to this relative error [-] (the weights are then Φ's own to that precision)."""
 
     def __post_init__(self) -> None:
         o = type(self).__name__

@@ -12,10 +12,18 @@ ladrc          linear ADRC (bandwidth parameterisation, Gao 2003), no jet term  
 lmadrc         linear ADRC with the known jet term                                    Linear…
 lqr            discrete LQR with integral action, state from the sensors              LQRGains
 lqr_ff         lqr plus static jet feedforward from the measured jet force and pose   LQRGains
+preview_lqr    lqr_ff plus road-preview feedforward from the same Riccati solution:   Preview…
+               a preview ahead of the front axle and the wheelbase preview
 =============  =====================================================================  =========
 
-No controller reads hidden simulator state (there is no oracle variant: the LQR's full state
-is reconstructed exactly from the strokes and the IMU, see :mod:`baselines.lqr`).
+``preview_lqr`` is in :data:`PREVIEW_CONTROLLERS`, not :data:`CONTROLLERS`: it also needs the
+road ahead, which the env passes as ``compute(meas, preview)`` to a controller that sets
+``preview_distances_m`` (:mod:`baselines.preview_lqr`); the harness lists it once the env does.
+
+No registered controller reads hidden simulator state (the LQR's full state is reconstructed
+exactly from the strokes and the IMU, see :mod:`baselines.lqr`). The clairvoyant reference
+``baselines.oracle_lq.OracleLQController`` reads the episode's future from the env and is not
+registered: it is built and attached to an env explicitly (its name says oracle).
 """
 
 from __future__ import annotations
@@ -28,10 +36,14 @@ from .adrc import ADRCController
 from .base import Controller, PassiveController, check_common
 from .gains import LinearADRCGains, LQRGains, NonlinearADRCGains, PassiveGains
 from .lqr import LQRController
+from .preview_lqr import PreviewLQRController, PreviewLQRGains
 
 CONTROLLERS: tuple[str, ...] = ("passive", "adrc", "madrc", "conventional", "ladrc",
                                 "lmadrc", "lqr", "lqr_ff")
-"""Every name :func:`make_controller` accepts."""
+"""The names :func:`make_controller` accepts that run on the measurements alone."""
+
+PREVIEW_CONTROLLERS: tuple[str, ...] = ("preview_lqr",)
+"""Names :func:`make_controller` accepts that also need the env's road preview."""
 
 GAINS: dict[str, type] = {
     "passive": PassiveGains,
@@ -45,16 +57,20 @@ GAINS: dict[str, type] = {
 }
 """The gain dataclass of each controller (its fields are the accepted ``**gains``)."""
 
+PREVIEW_GAINS: dict[str, type] = {"preview_lqr": PreviewLQRGains}
+"""The same for :data:`PREVIEW_CONTROLLERS`."""
+
 
 def default_gains(name: str) -> Any:
     """The nominal gains of controller ``name``."""
     _check_name(name)
-    return GAINS[name]()
+    return {**GAINS, **PREVIEW_GAINS}[name]()
 
 
 def _check_name(name: str) -> None:
-    if name not in CONTROLLERS:
-        raise ValueError(f"unknown controller name {name!r}; allowed: {CONTROLLERS}")
+    if name not in CONTROLLERS + PREVIEW_CONTROLLERS:
+        raise ValueError(f"unknown controller name {name!r}; allowed: "
+                         f"{CONTROLLERS + PREVIEW_CONTROLLERS}")
 
 
 def make_controller(name: str, params: TruckParams, dt_s: float, n_envs: int = 1,
@@ -66,7 +82,7 @@ def make_controller(name: str, params: TruckParams, dt_s: float, n_envs: int = 1
     """
     _check_name(name)
     check_common(params, dt_s, n_envs)
-    g = GAINS[name].from_overrides(**gains)
+    g = {**GAINS, **PREVIEW_GAINS}[name].from_overrides(**gains)
     if name == "passive":
         return PassiveController(params, dt_s, n_envs)
     if name in ("adrc", "madrc", "conventional", "ladrc", "lmadrc"):
@@ -74,5 +90,7 @@ def make_controller(name: str, params: TruckParams, dt_s: float, n_envs: int = 1
                               jet_model=name in ("madrc", "lmadrc"),
                               design="conventional" if name == "conventional" else "plant",
                               name=name)
+    if name == "preview_lqr":
+        return PreviewLQRController(params, dt_s, n_envs, gains=g, name=name)
     return LQRController(params, dt_s, n_envs, gains=g, feedforward=name == "lqr_ff",
                          name=name)
