@@ -85,7 +85,8 @@ class EpisodeInputs:
     grid): road under the wheels ``road_m`` (T, 6) [m] at t = kT + j·dt, generalised jet force
     ``jet_w`` (T, 3) [N, N·m, N·m] sampled at t = kT and held over the control step, the
     initial state ``x0`` (18,) (rest in the static equilibrium on the first road sample under
-    the first jet force), ``every`` plant steps per control step, the strut limit [N]."""
+    the first jet force), ``every`` plant steps per control step, the strut limit [N], and
+    the jet reaction force ``jet_force_n`` (T,) [N] behind ``jet_w`` (None if not known)."""
 
     params: TruckParams
     road_m: np.ndarray
@@ -93,6 +94,7 @@ class EpisodeInputs:
     x0: np.ndarray
     every: int
     force_limit_n: float
+    jet_force_n: np.ndarray | None = None
 
     @property
     def n_steps(self) -> int:
@@ -128,7 +130,7 @@ def episode_inputs(spec: EpisodeSpec, params: TruckParams, control_dt_s: float,
     arms = np.broadcast_to(jet_lever_arms(params.boom, spec.pose(t_ctrl)), (n_ctrl, N_BODY))
     jet = np.repeat(force[:, None] * arms, n_sub, axis=0)
     return EpisodeInputs(params, road, jet, static_state(params, road[0], jet[0]), n_sub,
-                         float(force_limit_n))
+                         float(force_limit_n), np.repeat(force, n_sub))
 
 
 def passive_rms(inputs: EpisodeInputs) -> np.ndarray:

@@ -315,6 +315,11 @@ def _weights(den: np.ndarray, y: np.ndarray, price: float, n_samples: int, n_for
     return q, price / (2.0 * rms[N_BODY] * n_force)
 
 
+def _log_rms(rms: np.ndarray, force_rms_n: float, floor: np.ndarray) -> np.ndarray:
+    """log(ρ_heave, ρ_pitch, ρ_roll, F), floored (the reweighting's variables)."""
+    return np.log(np.maximum(np.r_[rms, force_rms_n], np.exp(floor)))
+
+
 ANDERSON_MEMORY = 3
 """Past iterates the Anderson acceleration of the reweighting combines."""
 
@@ -374,7 +379,7 @@ def solve_oracle(a: np.ndarray, b: np.ndarray, d: np.ndarray, x0: np.ndarray,
         scale = float(q.max())  # the solution is invariant to a common scale
         sol = solve_box_lq(a, b, d, x0, q / scale, r / scale, u_max, act, every)
         rho, f_bar, j, phi = episode_cost(sol.x, sol.u, den, price, every)
-        g = np.maximum(np.log(np.r_[rho, f_bar]), floor)
+        g = _log_rms(rho, f_bar, floor)
         new_act = update_active(sol, u_max)
         same = np.array_equal(new_act, act)
         feasible = float(np.max(np.abs(sol.u))) <= u_max * (1.0 + 1e-9)
@@ -399,7 +404,7 @@ def solve_oracle(a: np.ndarray, b: np.ndarray, d: np.ndarray, x0: np.ndarray,
     phi, sol, rho, f_bar, _ = best
     j = phi - price * f_bar
     # certificate: the gradient of Φ itself at the returned solution (its own RMS)
-    q, r = _weights(den, np.maximum(np.log(np.r_[rho, f_bar]), floor), price, *sizes)
+    q, r = _weights(den, _log_rms(rho, f_bar, floor), price, *sizes)
     grad = cost_gradient(a, b, sol.x, sol.u, q, r, every)
     size = max(float(np.max(np.abs(r * sol.u))), float(np.max(np.abs(grad - r * sol.u))))
     free = sol.active == 0
