@@ -4,7 +4,7 @@ bound, **not** a causal controller (it reads the whole episode's future road and
 For one episode it knows the road heights under the six wheels at every plant step and the
 generalised jet force of every control step (both as the env samples them, from the episode
 spec: :func:`episode_inputs`) and the initial state, and it solves, on the exact discrete
-plant, the problem of :mod:`baselines.oracle_solver`:
+plant, the problem of :mod:`baselines.oracle_cost` (solver: :mod:`baselines.oracle_solver`):
 
     minimise  Φ = J + λ·F      over force sequences with |U_i| ≤ force limit (25 kN)
 
@@ -48,7 +48,8 @@ from .base import Controller
 from .closed_loop import static_state
 from .gains import _Gains, _scalar
 from .lqr import state_reconstruction
-from .oracle_solver import OracleSolution, simulate_open_loop, solve_oracle
+from .oracle_cost import OracleSolution, solve_oracle
+from .oracle_solver import simulate_open_loop
 
 N_BODY = 3
 

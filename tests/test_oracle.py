@@ -14,6 +14,7 @@ import pytest
 import baselines
 import truck_env  # noqa: F401  (registers the env)
 from baselines.closed_loop import RoadPreview, road_under_wheels, simulate, static_state
+from baselines.oracle_cost import episode_cost, solve_oracle
 from baselines.oracle_lq import (
     EpisodeInputs,
     OracleLQController,
@@ -22,12 +23,7 @@ from baselines.oracle_lq import (
     passive_rms,
     plan_episode,
 )
-from baselines.oracle_solver import (
-    cost_gradient,
-    episode_cost,
-    simulate_open_loop,
-    solve_oracle,
-)
+from baselines.oracle_solver import cost_gradient, simulate_open_loop
 from truck_env.params import TruckParams
 from truck_env.profiles import ConstantFlow, SinusoidalFlow
 from truck_env.roads import FlatRoad, TriangleBump, WhiteNoiseRoad

@@ -1,0 +1,365 @@
+"""J against force RMS on the Table-2 case: every controller, and the oracle's front.
+
+``python -m experiments.pareto [--seeds N] [--out DIR] [--prices L ...] [--no-agent]
+[--no-figure]`` runs ``paper_random`` on the first N held-out road seeds
+(:data:`agents.seeds.HELD_OUT_ROAD_SEEDS`, default all 16) for passive, ADRC, MADRC, LQR,
+LQR + jet FF, preview-LQR, the shipped agent (if it loads) and the oracle over a sweep of force
+prices, and writes ``pareto.md``, ``pareto.csv``, ``pareto_front.csv``, ``pareto.json`` and
+``pareto.png`` into DIR (default ``results/pareto``).
+
+Definitions (those of the agent's bar, ``agents.evaluate``): J = Σ_c RMS_c / RMS_c,passive
+per road seed against the passive truck on the same road, then the mean over seeds; force
+RMS over the six struts and the episode, mean over seeds; everything from the env's info at
+the control-step ends. "gap closed" = (J_MADRC − J_x) / (J_MADRC − J_oracle(F_MADRC)), the
+front read at MADRC's force RMS by the chord between the two traced prices around it (an
+upper estimate of the optimum; the price nearest MADRC's force is refined first, so the chord
+is short). The oracle and preview-LQR run as the env's base controller when the env passes
+the road preview (``baselines.preview_lqr``); until then preview-LQR runs on the bare closed
+loop (``baselines.closed_loop``) with the env's episode inputs, which reproduces the env path
+to rounding (``tests/test_pareto.py`` checks it with lqr_ff).
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .oracle_front import (
+    FrontPoint,
+    OracleRun,
+    gap_closed,
+    oracle_j_at_force,
+    oracle_j_bounds,
+    per_seed_j,
+    price_for_force,
+    run_oracle_prices,
+)
+
+SCENARIO = "paper_random"
+BASELINES = ("passive", "adrc", "madrc", "lqr", "lqr_ff")
+PREVIEW = "preview_lqr"
+LABELS = {"passive": "Passive", "adrc": "ADRC", "madrc": "MADRC", "lqr": "LQR",
+          "lqr_ff": "LQR + jet FF", "preview_lqr": "preview-LQR (2 m + wheelbase)",
+          "agent": "RL agent (residual)"}
+DEFAULT_PRICES_PER_KN = (1.0, 0.5, 0.3, 0.2, 0.15, 0.1, 0.07, 0.05, 0.03, 0.02, 0.01, 0.005)
+"""Force prices λ of the oracle sweep [1/kN]: F from ≈2 to ≈6 kN on this case."""
+QUANTITIES = ("heave", "pitch", "roll")
+N_TO_KN = 1e-3
+
+
+def env_passes_preview() -> bool:
+    """Whether the env calls ``compute(meas, preview)`` on a base controller that sets
+    ``preview_distances_m`` (one control step of a probe controller)."""
+    import gymnasium as gym
+
+    import truck_env  # noqa: F401  (registers the env)
+
+    from .cases import ENV_ID
+
+    class Probe:
+        name, n_envs, meas_used_during_call_only = "probe", 1, True
+        preview_distances_m = (0.0,)
+        got = False
+
+        def reset(self, mask: Any = None) -> None:
+            pass
+
+        def compute(self, meas: np.ndarray, preview: np.ndarray | None = None) -> np.ndarray:
+            Probe.got = Probe.got or preview is not None
+            return np.zeros((1, 6))
+
+    env = gym.make(ENV_ID, scenario=SCENARIO, base_controller=Probe())
+    env.reset(seed=0)
+    env.step(np.zeros(6, dtype=np.float32))
+    env.close()
+    return Probe.got
+
+
+def closed_loop_summary(controller: Any, seed: int, scenario: str = SCENARIO,
+                        scenario_kwargs: dict[str, Any] | None = None) -> dict[str, float]:
+    """One episode of ``controller`` on the bare closed loop with the env's episode inputs
+    (reset seed ``seed``), its metrics sampled as the env's info, plus ``force_rms_plant``
+    over every plant step [N]."""
+    import gymnasium as gym
+
+    import truck_env  # noqa: F401
+    from baselines.closed_loop import RoadPreview, simulate
+    from baselines.oracle_lq import episode_inputs
+
+    from .cases import ENV_ID, EVAL_ENV_KWARGS
+
+    env = gym.make(ENV_ID, scenario=scenario, scenario_kwargs=scenario_kwargs,
+                   **EVAL_ENV_KWARGS)
+    env.reset(seed=int(seed))
+    sim = env.unwrapped.sim
+    spec, params = sim.specs[0], sim.params
+    env.close()
+    inputs = episode_inputs(spec, params, sim.control_dt, sim.lim)
+    res = simulate(controller, inputs.params, inputs.road_m, inputs.jet_force_n,
+                   pose=spec.pose(0.0), force_limit_n=sim.lim,
+                   preview=RoadPreview(spec.road, spec.speed_m_s, spec.start_distance_m))
+    e = inputs.every
+    att = res.x[e::e, 0, :3]
+    force = res.force_applied_n[e - 1::e, 0]
+    out = {f"{q}_rms": float(np.sqrt(np.mean(att[:, i] ** 2))) for i, q in enumerate(QUANTITIES)}
+    out["force_rms"] = float(np.sqrt(np.mean(force**2)))
+    out["force_peak"] = float(np.max(np.abs(force)))
+    out["force_rms_plant"] = float(np.sqrt(np.mean(res.force_applied_n**2)))
+    return out
+
+
+def env_batch(controller: Any, seeds: Sequence[int],
+              scenario_kwargs: dict[str, Any] | None = None) -> list[dict[str, float]]:
+    """Summaries of one object base controller on the seeds in one vector env."""
+    from .batch import Slot, make_batch_env, rollout_batch, single_threaded_blas
+    from .cases import ENV_ID, EVAL_ENV_KWARGS
+    from .metrics import summarise
+    from .rollout import ZeroResidualPolicy
+
+    pairs = tuple(sorted((scenario_kwargs or {}).items()))
+    slots = [Slot(("pareto", SCENARIO, controller.name, ""), int(s), SCENARIO, pairs)
+             for s in seeds]
+    with single_threaded_blas():
+        venv = make_batch_env(ENV_ID, slots, EVAL_ENV_KWARGS, controller)
+        try:
+            return [summarise(t) for t in rollout_batch(venv, ZeroResidualPolicy(), slots)]
+        finally:
+            venv.close()
+
+
+def run_controllers(seeds: Sequence[int], with_agent: bool
+                    ) -> tuple[dict[str, list[dict[str, float]]], dict[str, str]]:
+    """Summaries per seed of the baselines, preview-LQR and the agent; notes on how each ran."""
+    from baselines import make_controller
+    from truck_env.params import TruckParams
+
+    from .batch import Slot
+    from .cases import AGENT_KEY, agent_status, collect, run_slots
+
+    slots = [Slot(("pareto", SCENARIO, c, ""), int(s), SCENARIO) for c in BASELINES
+             for s in seeds]
+    tasks = collect([run_slots(slots)])
+    out = {c: list(tasks["pareto", SCENARIO, c, ""].summaries) for c in BASELINES}
+    notes = {c: "env" for c in BASELINES}
+    params = TruckParams()
+    dt = params.sim.plant_dt_s
+    if env_passes_preview():
+        out[PREVIEW] = env_batch(make_controller(PREVIEW, params, dt, len(seeds)), seeds)
+        notes[PREVIEW] = "env"
+    else:
+        out[PREVIEW] = [closed_loop_summary(make_controller(PREVIEW, params, dt), s)
+                        for s in seeds]
+        notes[PREVIEW] = "closed loop (the env does not pass the road preview yet)"
+    if with_agent:
+        agent, note = agent_status()
+        notes["agent status"] = note
+        if agent is not None:
+            notes["agent"] = "env (its own env kwargs)"
+            a_slots = [Slot(("pareto", SCENARIO, AGENT_KEY, ""), int(s), SCENARIO)
+                       for s in seeds]
+            got = collect([run_slots(a_slots, agent=agent)])
+            out["agent"] = list(got["pareto", SCENARIO, AGENT_KEY, ""].summaries)
+    return out, notes
+
+
+def trace_oracle(seeds: Sequence[int], prices: Sequence[float], target_force_n: float
+                 ) -> list[OracleRun]:
+    """The sweep, then one more price at the force ``target_force_n`` (MADRC's) [N]."""
+    runs = run_oracle_prices(seeds, sorted(prices, reverse=True))
+    lam = price_for_force(runs, target_force_n)
+    if all(abs(lam / r.force_price_per_kn - 1) > 1e-6 for r in runs):
+        runs += run_oracle_prices(seeds, [lam])
+    return sorted(runs, key=lambda r: -r.force_price_per_kn)
+
+
+def _stats(summaries: Sequence[dict[str, float]], passive: Sequence[np.ndarray]
+           ) -> dict[str, float]:
+    j = [per_seed_j(s, p) for s, p in zip(summaries, passive, strict=True)]
+    out = {"j": float(np.mean(j)), "j_std": float(np.std(j, ddof=1)) if len(j) > 1 else 0.0,
+           "force_rms_n": float(np.mean([s["force_rms"] for s in summaries])),
+           "force_peak_n": float(np.max([s["force_peak"] for s in summaries]))}
+    for q in QUANTITIES:
+        out[f"{q}_rms"] = float(np.mean([s[f"{q}_rms"] for s in summaries]))
+    return out
+
+
+def build_tables(results: dict[str, list[dict[str, float]]], runs: Sequence[OracleRun],
+                 notes: dict[str, str]) -> tuple[Any, Any, dict[str, Any]]:
+    """The controllers' table, the oracle front's table and the JSON record."""
+    from .report import Table
+
+    passive = [np.array([s[f"{q}_rms"] for q in QUANTITIES]) for s in results["passive"]]
+    stats = {c: _stats(v, passive) for c, v in results.items()}
+    points = [r.point for r in runs]
+    f_madrc, j_madrc = stats["madrc"]["force_rms_n"], stats["madrc"]["j"]
+    j_star = oracle_j_at_force(points, f_madrc)
+    rows = []
+    for c, st in stats.items():
+        lo = hi = None
+        traced = min(q.force_rms_n for q in points) <= st["force_rms_n"] <= max(
+            q.force_rms_n for q in points)
+        if c != "passive" and traced:
+            lo, hi = oracle_j_bounds(points, st["force_rms_n"])
+        gap = None if c == "passive" else gap_closed(st["j"], j_madrc, j_star)
+        rows.append((LABELS[c], st["j"], st["j_std"], N_TO_KN * st["force_rms_n"],
+                     N_TO_KN * st["force_peak_n"], 1e3 * st["heave_rms"],
+                     np.degrees(st["pitch_rms"]), np.degrees(st["roll_rms"]), hi, lo,
+                     None if gap is None else 100 * gap, notes.get(c, "env")))
+    j_orc = next(r for r in runs if abs(r.point.force_rms_n - f_madrc) == min(
+        abs(q.point.force_rms_n - f_madrc) for q in runs))
+    n = len(results["passive"])
+    table = Table(
+        "pareto", f"J against force RMS, {SCENARIO} over {n} held-out road seeds (means)",
+        ("controller", "J [-]", "J std [-]", "force RMS [kN]", "force peak [kN]",
+         "heave RMS [mm]", "pitch RMS [deg]", "roll RMS [deg]", "J oracle at this force [-]",
+         "J oracle lower bound [-]", "gap closed [%]", "run"), tuple(rows),
+        notes=(f"J oracle at MADRC's force RMS ({N_TO_KN * f_madrc:.3f} kN): {j_star:.4f} "
+               f"(nearest traced price {j_orc.force_price_per_kn:.4g}/kN at "
+               f"{N_TO_KN * j_orc.point.force_rms_n:.3f} kN).",
+               "gap closed = (J_MADRC − J) / (J_MADRC − J_oracle at MADRC's force RMS).",
+               "J oracle at this force: the chord of the traced front (an upper estimate of the"
+               " optimum); lower bound: the tangents J_λ − λ(F − F_λ).",
+               "J per seed against the passive truck on the same road, then the mean "
+               "(agents.evaluate's bar)."), digits=4)
+    front_rows = []
+    for r in runs:
+        sols = [p.solution for p in r.plans]
+        front_rows.append((r.force_price_per_kn, r.point.cost_j,
+                           N_TO_KN * r.point.force_rms_n,
+                           N_TO_KN * float(np.mean(r.plan_force_rms_n)),
+                           N_TO_KN * max(s.peak_force_n for s in sols),
+                           sum(s.n_active > 0 for s in sols),
+                           int(np.median([s.n_active for s in sols])),
+                           statistics.median(s.iterations for s in sols),
+                           statistics.median(s.solve_s for s in sols),
+                           max(s.kkt_residual for s in sols)))
+    front = Table("pareto_front", "The oracle's front (means over the seeds)",
+                  ("force price [1/kN]", "J [-]", "force RMS [kN]", "force RMS plant rate [kN]",
+                   "force peak [kN]", "seeds at the limit", "strut-steps at the limit (median)",
+                   "iterations (median)", "plan time per episode [s] (median)",
+                   "KKT residual (max)"), tuple(front_rows),
+                  notes=("Saturation binds where strut-steps sit at the 25 kN limit: the "
+                         "reported J is then the force-limited optimum (the QP), a bound on "
+                         "every controller within the limit.",), digits=4)
+    record = {"scenario": SCENARIO, "seeds": len(results["passive"]),
+              "controllers": stats, "runs_as": notes,
+              "oracle_j_at_madrc_force": j_star,
+              "front": [{"force_price_per_kn": r.force_price_per_kn, "j": list(r.j),
+                         "force_rms_n": list(r.force_rms_n),
+                         "plan_force_rms_n": list(r.plan_force_rms_n),
+                         "solve_s": [p.solution.solve_s for p in r.plans],
+                         "n_active": [p.solution.n_active for p in r.plans]} for r in runs]}
+    return table, front, record
+
+
+SATURATION_CASES = ("paper_random", "paper_sine", "bump_one_side", "bump_two_sides")
+SATURATION_PRICES_PER_KN = (1.0, 0.3, 0.1, 0.03, 0.01)
+
+
+def saturation_check(seed: int = 0, prices: Sequence[float] = SATURATION_PRICES_PER_KN
+                     ) -> Any:
+    """Whether the force limit binds for the oracle on each paper case (the harness's first
+    seed): the sweep plus the price at MADRC's force RMS, with MADRC's J beside it."""
+    from .batch import Slot
+    from .cases import collect, run_slots
+    from .report import Table
+
+    rows = []
+    for case in SATURATION_CASES:
+        got = collect([run_slots([Slot(("sat", case, c, ""), seed, case)
+                                  for c in ("passive", "madrc")])])
+        passive = got["sat", case, "passive", ""].summaries[0]
+        madrc = got["sat", case, "madrc", ""].summaries[0]
+        den = [passive[f"{q}_rms"] for q in QUANTITIES]
+        runs = run_oracle_prices([seed], sorted(prices, reverse=True), scenario=case)
+        runs += run_oracle_prices([seed], [price_for_force(runs, madrc["force_rms"])],
+                                  scenario=case)
+        for r in runs:
+            sol, dt = r.plans[0].solution, r.trajectories[0].dt_s / r.plans[0].every
+            hit = np.flatnonzero(np.any(sol.active != 0, axis=1))
+            when = f"{dt * hit[0]:.3f}-{dt * (hit[-1] + 1):.3f}" if hit.size else ""
+            rows.append((case, r.force_price_per_kn, r.j[0], N_TO_KN * r.force_rms_n[0],
+                         N_TO_KN * sol.peak_force_n, sol.n_active, when,
+                         per_seed_j(madrc, den), N_TO_KN * madrc["force_rms"], sol.solve_s))
+    return Table("pareto_saturation", f"Does the 25 kN limit bind for the oracle? (seed {seed}; "
+                 "the last row per case is at MADRC's force RMS)",
+                 ("case", "force price [1/kN]", "J oracle [-]", "force RMS [kN]",
+                  "force peak [kN]", "strut-steps at the limit", "at the limit during [s]",
+                  "J MADRC [-]", "MADRC force RMS [kN]", "plan time [s]"), tuple(rows),
+                 digits=4)
+
+
+def plot(stats: dict[str, dict[str, float]], points: Sequence[FrontPoint], path: Path) -> Path:
+    """J (log) against force RMS [kN]: the oracle's front as a line, controllers as markers."""
+    from .figures import _pyplot, _save
+
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 5))
+    pts = sorted(points, key=lambda p: p.force_rms_n)
+    ax.plot([N_TO_KN * p.force_rms_n for p in pts], [p.cost_j for p in pts], "k.-",
+            label="oracle (clairvoyant, force-limited optimum)")
+    for c, st in stats.items():
+        if c != "passive":
+            ax.plot(N_TO_KN * st["force_rms_n"], st["j"], "o", ms=7, label=LABELS[c])
+    ax.set_yscale("log")
+    ax.set_xlabel("force RMS [kN] (mean over seeds)")
+    ax.set_ylabel("J = Σ RMS / passive RMS [-] (passive = 3)")
+    ax.set_title(f"{SCENARIO}: attitude cost against actuator force", fontsize=10)
+    ax.grid(alpha=0.3, which="both")
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from agents.seeds import HELD_OUT_ROAD_SEEDS
+
+    from .report import table_as_records, to_text, write_json, write_table
+
+    p = argparse.ArgumentParser(prog="python -m experiments.pareto", description=__doc__
+                                .splitlines()[0])
+    p.add_argument("--seeds", type=int, default=len(HELD_OUT_ROAD_SEEDS),
+                   help="the first N held-out road seeds")
+    p.add_argument("--out", type=Path, default=Path("results/pareto"), help="output folder")
+    p.add_argument("--prices", type=float, nargs="+", default=DEFAULT_PRICES_PER_KN,
+                   help="force prices of the oracle sweep [1/kN]")
+    p.add_argument("--no-agent", action="store_true", help="skip the shipped agent")
+    p.add_argument("--no-figure", action="store_true", help="skip the PNG")
+    p.add_argument("--no-saturation", action="store_true",
+                   help="skip the force-limit check on the four paper cases")
+    args = p.parse_args(argv)
+    if not 1 <= args.seeds <= len(HELD_OUT_ROAD_SEEDS):
+        raise SystemExit(f"--seeds = {args.seeds} must be in [1, {len(HELD_OUT_ROAD_SEEDS)}]")
+    seeds = HELD_OUT_ROAD_SEEDS[:args.seeds]
+    t0 = time.perf_counter()
+    results, notes = run_controllers(seeds, not args.no_agent)
+    t1 = time.perf_counter()
+    f_madrc = float(np.mean([s["force_rms"] for s in results["madrc"]]))
+    runs = trace_oracle(seeds, args.prices, f_madrc)
+    t2 = time.perf_counter()
+    table, front, record = build_tables(results, runs, notes)
+    tables = [table, front]
+    if not args.no_saturation:
+        tables.append(saturation_check())
+    t3 = time.perf_counter()
+    record["wall_s"] = {"controllers": t1 - t0, "oracle": t2 - t1, "saturation": t3 - t2}
+    record["tables"] = {t.key: table_as_records(t) for t in tables}
+    for t in tables:
+        write_table(t, args.out)
+    write_json(record, args.out / "pareto.json")
+    if not args.no_figure:
+        plot(record["controllers"], [r.point for r in runs], args.out / "pareto.png")
+    for t in tables:
+        print(to_text(t), end="\n\n")
+    print(f"controllers {t1 - t0:.1f} s, oracle {t2 - t1:.1f} s, saturation check "
+          f"{t3 - t2:.1f} s; written to {args.out}/")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
