@@ -17,11 +17,18 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .oracle_solver import N_BODY, LQSolution, cost_gradient, solve_box_lq, update_active
+from .oracle_solver import (
+    N_BODY,
+    LQSolution,
+    cost_gradient,
+    simulate_open_loop,
+    solve_box_lq,
+    update_active,
+)
 
 N_TO_KN = 1e-3
 
@@ -101,6 +108,29 @@ def _anderson(ys: list[np.ndarray], gs: list[np.ndarray]) -> np.ndarray:
     return gs[-1] - dg @ gamma
 
 
+def _zero_if_optimal(a: np.ndarray, b: np.ndarray, d: np.ndarray, x0: np.ndarray,
+                     den: np.ndarray, price: float, every: int, sizes: tuple[int, int]
+                     ) -> OracleSolution | None:
+    """The zero-force solution if it minimises Φ, else None. F is a norm, not smooth at 0:
+    u = 0 is optimal iff ‖∇J(0)‖ ≤ λ/√(strut-steps) (the subgradient condition), i.e. when
+    the price exceeds the front's slope at zero force (there reweighting would crawl
+    towards F → 0 and its force weight diverge)."""
+    t_steps, nu = d.shape[0], b.shape[1]
+    u = np.zeros((t_steps, nu))
+    x = simulate_open_loop(a, b, d, x0, u)
+    rms, _, j, phi = episode_cost(x, u, den, price, every)
+    if np.any(rms > 0):
+        if np.any(rms == 0):  # a norm at its kink: leave it to the iteration
+            return None
+        grad = cost_gradient(a, b, x, u, 1.0 / (den * rms * sizes[0]), 0.0, every)
+        if float(np.sqrt(np.sum(grad * grad))) * math.sqrt(sizes[1]) > price:
+            return None
+    return OracleSolution(u=u, x=x, k_phases=np.zeros((every, nu, a.shape[0])),
+                          active=np.zeros((t_steps, nu), dtype=np.int8), rms=rms,
+                          force_rms_n=0.0, cost_j=j, phi=phi, iterations=0,
+                          kkt_residual=0.0, sign_violations=0, solve_s=0.0)
+
+
 def solve_oracle(a: np.ndarray, b: np.ndarray, d: np.ndarray, x0: np.ndarray,
                  denominators: np.ndarray, force_price_per_kn: float, u_max: float, *,
                  every: int = 1, max_iterations: int = 200, tolerance: float = 1e-6,
@@ -127,15 +157,21 @@ def solve_oracle(a: np.ndarray, b: np.ndarray, d: np.ndarray, x0: np.ndarray,
     sizes = (d.shape[0] // every, d.shape[0] * nu)  # attitude samples, strut-steps
     if sizes[0] < 1:
         raise ValueError(f"every = {every!r} exceeds the horizon of {d.shape[0]} steps")
-    # floors: a zero disturbance gives ρ = F = 0 (and then u = 0 whatever the weights)
+    zero = _zero_if_optimal(a, b, d, x0, den, price, every, sizes)
+    if zero is not None:
+        return replace(zero, solve_s=time.perf_counter() - t0)
+    # floors: a zero disturbance gives ρ = F = 0 (and then u = 0 whatever the weights);
+    # ceilings: keep an extrapolated iterate finite
     floor = np.log(np.r_[1e-12 * den, 1e-9 * u_max])
-    if warm is not None and warm.u.shape == (d.shape[0], nu):
+    ceiling = np.log(np.r_[1e3 * den, 10.0 * u_max])
+    if warm is not None and warm.u.shape == (d.shape[0], nu) and \
+            warm.force_rms_n > 1e-6 * u_max:  # (not from the zero-force corner)
         y = np.log(np.r_[warm.rms, warm.force_rms_n])
         act = warm.active.copy()
     else:
         y = np.log(np.r_[den, 0.1 * u_max])
         act = np.zeros((d.shape[0], nu), dtype=np.int8)
-    y = np.maximum(y, floor)
+    y = np.clip(y, floor, ceiling)
     ys: list[np.ndarray] = []
     gs: list[np.ndarray] = []
     best: tuple[float, LQSolution, np.ndarray, float, np.ndarray] | None = None
@@ -162,7 +198,7 @@ def solve_oracle(a: np.ndarray, b: np.ndarray, d: np.ndarray, x0: np.ndarray,
             ys, gs, y = [], [], best[4]
             continue
         ys, gs = [*ys, y][-ANDERSON_MEMORY - 1:], [*gs, g][-ANDERSON_MEMORY - 1:]
-        y = np.maximum(_anderson(ys, gs), floor)
+        y = np.clip(_anderson(ys, gs), floor, ceiling)
     if best is None:  # only reachable with max_iterations too small for one feasible iterate
         raise RuntimeError(f"solve_oracle: no iterate within the force limit after {it} "
                            "iterations; raise max_iterations")

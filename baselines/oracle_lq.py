@@ -14,13 +14,27 @@ J = Σ_c RMS_c / P_c over heave, pitch, roll at the control-step ends (the sampl
 price (:class:`OracleLQGains`). That problem is convex, so its solution is *the* point of the
 J-against-F front with slope −λ; sweeping λ traces the front.
 
-**What is a bound.** For every force sequence that respects the limit — any controller, causal
-or not, on the same episode from the same initial state — J ≥ J_oracle(F) at its force RMS F
-over plant steps, where J_oracle(F) is the front (the oracle's J at λ is exact on it; between
-sweep points the chord is an upper and the tangents are lower estimates,
-``experiments.oracle_front``). The env reports the force RMS at the control-step ends only;
-for a smooth force that is the plant-rate value to a fraction of a percent (measured in
-``experiments.pareto``). The bound is for the linear plant without actuator lag (checked).
+**Why this quadratic cost.** J is a sum of RMS, not of squares; the oracle solves LQ problems
+whose weights are reweighted until they are Φ's own at the solution, q_c = 1/(2 P_c ρ_c) per
+mean square and r = λ/(2F) (:mod:`baselines.oracle_cost`). At that fixed point the LQ
+optimum *is* the minimiser of J + λF, not an approximation of it (checked by the gradient of
+Φ, ``OracleSolution.kkt_residual``, and by perturbations in the tests).
+
+**What is a bound.** Let J*(F) be the least J of any force sequence within the limit whose
+plant-rate force RMS is at most F (the front), on the same episode from the same initial state
+over the same horizon, on the linear plant without actuator lag (checked at ``attach``).
+(i) Each oracle point (F_λ, J_λ) is attained, so J_λ ≥ J*(F_λ) always; it *equals* J*(F_λ)
+only if the iteration has converged to Φ's minimiser — only then is it a lower bound for
+other controllers. (ii) Then every controller x within the limit has J_x ≥ J*(F_x) and
+J_x + λF_x ≥ J_λ + λF_λ for every λ (the law the tests check). (iii) Between traced prices
+the chord is above J* and the tangents J_λ − λ(F − F_λ) below it
+(``experiments.oracle_front``). (iv) The env reports the force at the control-step ends
+only; for the oracle on ``paper_random`` that is 0.4 % below its plant-rate RMS at MADRC's
+force and up to 3 % off at the largest forces (the saturated start), for the causal
+controllers < 0.1 % (``experiments.pareto``): bounds quoted in the env's metrics hold to
+that sampling difference. (v) J* is for the
+denominators given: the per-seed passive RMS (the agent bar's J); for the tables' J from means
+plan with the mean passive RMS as ``denominators``.
 
 **In the pipeline** (Contract 2, run as the env's ``base_controller`` at the plant rate):
 :meth:`OracleLQController.attach` gives it the env's :class:`truck_env.sim.TruckSim`; at

@@ -47,7 +47,8 @@ PREVIEW = "preview_lqr"
 LABELS = {"passive": "Passive", "adrc": "ADRC", "madrc": "MADRC", "lqr": "LQR",
           "lqr_ff": "LQR + jet FF", "preview_lqr": "preview-LQR (2 m + wheelbase)",
           "agent": "RL agent (residual)"}
-DEFAULT_PRICES_PER_KN = (1.0, 0.5, 0.3, 0.2, 0.15, 0.1, 0.07, 0.05, 0.03, 0.02, 0.01, 0.005)
+DEFAULT_PRICES_PER_KN = (1.0, 0.5, 0.3, 0.2, 0.15, 0.1, 0.07, 0.05, 0.03, 0.02, 0.01, 0.005,
+                         0.002, 0.001)
 """Force prices λ of the oracle sweep [1/kN]: F from ≈2 to ≈6 kN on this case."""
 QUANTITIES = ("heave", "pitch", "roll")
 N_TO_KN = 1e-3
@@ -168,6 +169,21 @@ def run_controllers(seeds: Sequence[int], with_agent: bool
     return out, notes
 
 
+def sampling_check(seed: int = 0) -> dict[str, float]:
+    """Plant-rate force RMS over the env's (control-step) force RMS, minus 1, per controller on
+    one seed (bare closed loop): how far the env's force measure is from the one the oracle
+    prices."""
+    from baselines import make_controller
+    from truck_env.params import TruckParams
+
+    params = TruckParams()
+    out = {}
+    for name in ("adrc", "madrc", "lqr_ff", PREVIEW):
+        s = closed_loop_summary(make_controller(name, params, params.sim.plant_dt_s), seed)
+        out[name] = s["force_rms_plant"] / s["force_rms"] - 1.0
+    return out
+
+
 def trace_oracle(seeds: Sequence[int], prices: Sequence[float], target_force_n: float
                  ) -> list[OracleRun]:
     """The sweep, then one more price at the force ``target_force_n`` (MADRC's) [N]."""
@@ -260,6 +276,8 @@ def build_tables(results: dict[str, list[dict[str, float]]], runs: Sequence[Orac
 
 SATURATION_CASES = ("paper_random", "paper_sine", "bump_one_side", "bump_two_sides")
 SATURATION_PRICES_PER_KN = (1.0, 0.3, 0.1, 0.03, 0.01)
+MAX_EXTENSIONS = 4
+"""Tenfold cheaper prices tried at most when MADRC's force RMS lies above the traced ones."""
 
 
 def saturation_check(seed: int = 0, prices: Sequence[float] = SATURATION_PRICES_PER_KN
@@ -278,6 +296,12 @@ def saturation_check(seed: int = 0, prices: Sequence[float] = SATURATION_PRICES_
         madrc = got["sat", case, "madrc", ""].summaries[0]
         den = [passive[f"{q}_rms"] for q in QUANTITIES]
         runs = run_oracle_prices([seed], sorted(prices, reverse=True), scenario=case)
+        lam = min(prices)
+        for _ in range(MAX_EXTENSIONS):  # MADRC above the traced forces: cheaper force
+            if max(r.force_rms_n[0] for r in runs) >= madrc["force_rms"]:
+                break
+            lam /= 10.0
+            runs += run_oracle_prices([seed], [lam], scenario=case)
         runs += run_oracle_prices([seed], [price_for_force(runs, madrc["force_rms"])],
                                   scenario=case)
         for r in runs:
@@ -343,6 +367,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     runs = trace_oracle(seeds, args.prices, f_madrc)
     t2 = time.perf_counter()
     table, front, record = build_tables(results, runs, notes)
+    record["force_rms_plant_over_env_minus_1"] = {
+        **sampling_check(), "oracle_lq (per traced price)": {
+            r.force_price_per_kn: float(np.mean(r.plan_force_rms_n) / np.mean(r.force_rms_n)
+                                        - 1) for r in runs}}
     tables = [table, front]
     if not args.no_saturation:
         tables.append(saturation_check())

@@ -187,6 +187,17 @@ def test_oracle_cost_not_above_perturbed_force_sequences(case) -> None:
                 assert phi >= sol.phi * (1 - 1e-12), (kind, scale, phi, sol.phi)
 
 
+def test_above_the_front_slope_at_zero_force_the_oracle_is_passive(case) -> None:
+    """F is a norm, not smooth at zero: at a price above the front's slope there the optimum
+    is exactly zero force (J = 3 against the own passive truck), and just below it is not."""
+    inputs, den, _, _ = case
+    a, b, d = inputs.disturbance()
+    high = solve_oracle(a, b, d, inputs.x0, den, 1e4, LIMIT_N, every=EVERY)
+    assert np.all(high.u == 0.0) and high.cost_j == pytest.approx(3.0, rel=1e-9)
+    low = solve_oracle(a, b, d, inputs.x0, den, 0.3, LIMIT_N, every=EVERY)
+    assert low.force_rms_n > 0 and low.phi < high.phi
+
+
 def test_zero_road_and_zero_jet_give_zero_force(params: TruckParams) -> None:
     n = 800
     inputs = EpisodeInputs(params, np.zeros((n, 6)), np.zeros((n, 3)), np.zeros(18), EVERY,
