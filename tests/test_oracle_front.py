@@ -87,8 +87,8 @@ def test_pareto_experiment_end_to_end(tmp_path) -> None:
     controller it covers, gap closed 0 for MADRC."""
     from experiments.pareto import main
 
-    main(["--seeds", "1", "--prices", "1.0", "0.1", "0.01", "--no-agent", "--no-figure",
-          "--out", str(tmp_path)])
+    main(["--seeds", "1", "--prices", "1.0", "0.1", "0.01", "--no-agent", "--no-saturation",
+          "--no-figure", "--out", str(tmp_path)])
     for name in ("pareto.md", "pareto.csv", "pareto_front.csv", "pareto.json"):
         assert (tmp_path / name).is_file()
     rec = json.loads((tmp_path / "pareto.json").read_text())
