@@ -320,23 +320,31 @@ def saturation_check(seed: int = 0, prices: Sequence[float] = SATURATION_PRICES_
 
 
 def plot(stats: dict[str, dict[str, float]], points: Sequence[FrontPoint], path: Path) -> Path:
-    """J (log) against force RMS [kN]: the oracle's front as a line, controllers as markers."""
+    """J (log) against force RMS [kN]: the oracle's front as a line, the controllers as
+    markers; (a) the whole front, (b) zoomed on the controllers."""
     from .figures import _pyplot, _save
 
     plt = _pyplot()
-    fig, ax = plt.subplots(figsize=(8, 5))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.6))
     pts = sorted(points, key=lambda p: p.force_rms_n)
-    ax.plot([N_TO_KN * p.force_rms_n for p in pts], [p.cost_j for p in pts], "k.-",
-            label="oracle (clairvoyant, force-limited optimum)")
-    for c, st in stats.items():
-        if c != "passive":
+    active = {c: st for c, st in stats.items() if c != "passive"}
+    forces = [N_TO_KN * st["force_rms_n"] for st in active.values()]
+    for ax, title in zip(axes, ("(a) the front", "(b) near the controllers"), strict=True):
+        ax.plot([N_TO_KN * p.force_rms_n for p in pts], [p.cost_j for p in pts], "k.-",
+                label="oracle (clairvoyant, force-limited optimum)")
+        for c, st in active.items():
             ax.plot(N_TO_KN * st["force_rms_n"], st["j"], "o", ms=7, label=LABELS[c])
-    ax.set_yscale("log")
-    ax.set_xlabel("force RMS [kN] (mean over seeds)")
-    ax.set_ylabel("J = Σ RMS / passive RMS [-] (passive = 3)")
-    ax.set_title(f"{SCENARIO}: attitude cost against actuator force", fontsize=10)
-    ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=8)
+        ax.set_yscale("log")
+        ax.set_xlabel("force RMS [kN] (mean over seeds)")
+        ax.set_title(title, fontsize=10)
+        ax.grid(alpha=0.3, which="both")
+    if forces:  # margin of 0.3 kN around the controllers' forces
+        axes[1].set_xlim(min(forces) - 0.3, max(forces) + 0.3)
+        axes[1].set_ylim(0.5 * min(p.cost_j for p in pts), 1.5 * max(
+            st["j"] for st in active.values()))
+    axes[0].set_ylabel("J = Σ RMS / passive RMS [-] (passive = 3)")
+    axes[1].legend(fontsize=7)
+    fig.suptitle(f"{SCENARIO}: attitude cost against actuator force", fontsize=11)
     return _save(fig, path)
 
 
