@@ -17,7 +17,6 @@ from .registry import (
     CONTROLLERS,
     GAINS,
     PREVIEW_CONTROLLERS,
-    PREVIEW_GAINS,
     default_gains,
     make_controller,
 )
@@ -26,7 +25,6 @@ __all__ = [
     "CONTROLLERS",
     "GAINS",
     "PREVIEW_CONTROLLERS",
-    "PREVIEW_GAINS",
     "ADRCController",
     "Controller",
     "ControllerPolicy",

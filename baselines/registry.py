@@ -16,9 +16,9 @@ preview_lqr    lqr_ff plus road-preview feedforward from the same Riccati soluti
                a preview ahead of the front axle and the wheelbase preview
 =============  =====================================================================  =========
 
-``preview_lqr`` is in :data:`PREVIEW_CONTROLLERS`, not :data:`CONTROLLERS`: it also needs the
-road ahead, which the env passes as ``compute(meas, preview)`` to a controller that sets
-``preview_distances_m`` (:mod:`baselines.preview_lqr`); the harness lists it once the env does.
+``preview_lqr`` (also in :data:`PREVIEW_CONTROLLERS`) needs the road ahead, which the env
+passes as ``compute(meas, preview)`` to a controller that sets ``preview_distances_m``
+(Contract 2, :mod:`baselines.preview_lqr`).
 
 No registered controller reads hidden simulator state (the LQR's full state is reconstructed
 exactly from the strokes and the IMU, see :mod:`baselines.lqr`). The clairvoyant reference
@@ -39,11 +39,11 @@ from .lqr import LQRController
 from .preview_lqr import PreviewLQRController, PreviewLQRGains
 
 CONTROLLERS: tuple[str, ...] = ("passive", "adrc", "madrc", "conventional", "ladrc",
-                                "lmadrc", "lqr", "lqr_ff")
-"""The names :func:`make_controller` accepts that run on the measurements alone."""
+                                "lmadrc", "lqr", "lqr_ff", "preview_lqr")
+"""Every name :func:`make_controller` accepts."""
 
 PREVIEW_CONTROLLERS: tuple[str, ...] = ("preview_lqr",)
-"""Names :func:`make_controller` accepts that also need the env's road preview."""
+"""The names among them that also read the env's road preview (Contract 2)."""
 
 GAINS: dict[str, type] = {
     "passive": PassiveGains,
@@ -54,23 +54,20 @@ GAINS: dict[str, type] = {
     "lmadrc": LinearADRCGains,
     "lqr": LQRGains,
     "lqr_ff": LQRGains,
+    "preview_lqr": PreviewLQRGains,
 }
 """The gain dataclass of each controller (its fields are the accepted ``**gains``)."""
-
-PREVIEW_GAINS: dict[str, type] = {"preview_lqr": PreviewLQRGains}
-"""The same for :data:`PREVIEW_CONTROLLERS`."""
 
 
 def default_gains(name: str) -> Any:
     """The nominal gains of controller ``name``."""
     _check_name(name)
-    return {**GAINS, **PREVIEW_GAINS}[name]()
+    return GAINS[name]()
 
 
 def _check_name(name: str) -> None:
-    if name not in CONTROLLERS + PREVIEW_CONTROLLERS:
-        raise ValueError(f"unknown controller name {name!r}; allowed: "
-                         f"{CONTROLLERS + PREVIEW_CONTROLLERS}")
+    if name not in CONTROLLERS:
+        raise ValueError(f"unknown controller name {name!r}; allowed: {CONTROLLERS}")
 
 
 def make_controller(name: str, params: TruckParams, dt_s: float, n_envs: int = 1,
@@ -82,7 +79,7 @@ def make_controller(name: str, params: TruckParams, dt_s: float, n_envs: int = 1
     """
     _check_name(name)
     check_common(params, dt_s, n_envs)
-    g = {**GAINS, **PREVIEW_GAINS}[name].from_overrides(**gains)
+    g = GAINS[name].from_overrides(**gains)
     if name == "passive":
         return PassiveController(params, dt_s, n_envs)
     if name in ("adrc", "madrc", "conventional", "ladrc", "lmadrc"):

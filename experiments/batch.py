@@ -78,15 +78,30 @@ class StackedController:
             raise ValueError("StackedController: the blocks must cover every truck exactly once")
         self.parts = list(parts)
         self.n_envs = int(n_envs)
+        # the road preview (Contract 2): the union of the parts' distances, each part given
+        # its own columns of it
+        wanted = [tuple(getattr(c, "preview_distances_m", ()) or ()) for c, _ in self.parts]
+        union = sorted({d for w in wanted for d in w})
+        self.preview_distances_m = tuple(union)
+        p = len(union)
+        self._preview_cols = [None if not w else np.r_[0, [1 + union.index(d) for d in w],
+                                                       [1 + p + union.index(d) for d in w]]
+                              for w in wanted]
 
     def reset(self, mask: np.ndarray | None = None) -> None:
         for ctrl, sl in self.parts:
             ctrl.reset(None if mask is None else np.asarray(mask)[sl])
 
-    def compute(self, meas: np.ndarray) -> np.ndarray:
+    def compute(self, meas: np.ndarray, preview: np.ndarray | None = None) -> np.ndarray:
         out = np.empty((self.n_envs, 6))
-        for ctrl, sl in self.parts:
-            out[sl] = ctrl.compute(meas[sl])
+        for (ctrl, sl), cols in zip(self.parts, self._preview_cols, strict=True):
+            if cols is None:
+                out[sl] = ctrl.compute(meas[sl])
+            else:
+                if preview is None:
+                    raise ValueError(f"StackedController: {getattr(ctrl, 'name', ctrl)} needs "
+                                     "the road preview the env passes (Contract 2)")
+                out[sl] = ctrl.compute(meas[sl], preview[sl][:, cols])
         return out
 
 

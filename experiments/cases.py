@@ -35,12 +35,13 @@ ENV_ID = "FireTruckAttitude-v0"
 KMH_PER_M_S = 3.6
 
 CONTROLLER_ORDER: tuple[str, ...] = ("passive", "adrc", "madrc", "conventional", "ladrc",
-                                     "lmadrc", "lqr", "lqr_ff")
+                                     "lmadrc", "lqr", "lqr_ff", "preview_lqr")
 """Preferred row order; only names that ``baselines.CONTROLLERS`` provides are used."""
 CONTROLLER_LABELS: dict[str, str] = {
     "passive": "Passive", "adrc": "ADRC", "madrc": "MADRC",
     "conventional": "Conventional-model ADRC", "ladrc": "LADRC", "lmadrc": "LMADRC",
-    "lqr": "LQR", "lqr_ff": "LQR + jet FF", "agent": "RL agent (residual)",
+    "lqr": "LQR", "lqr_ff": "LQR + jet FF", "preview_lqr": "Preview-LQR",
+    "agent": "RL agent (residual)",
 }
 AGENT_KEY = "agent"
 

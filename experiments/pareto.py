@@ -184,10 +184,24 @@ def sampling_check(seed: int = 0) -> dict[str, float]:
     return out
 
 
+MAX_WIDENINGS = 4
+"""Tenfold steps the oracle's price sweep may take beyond the given prices."""
+
+
 def trace_oracle(seeds: Sequence[int], prices: Sequence[float], target_force_n: float
                  ) -> list[OracleRun]:
-    """The sweep, then one more price at the force ``target_force_n`` (MADRC's) [N]."""
+    """The sweep, widened tenfold at a time (at most :data:`MAX_WIDENINGS` times) until it
+    brackets ``target_force_n`` (MADRC's) [N], then one more price at that force."""
     runs = run_oracle_prices(seeds, sorted(prices, reverse=True))
+    for _ in range(MAX_WIDENINGS):
+        forces = [r.point.force_rms_n for r in runs]
+        lams = [r.force_price_per_kn for r in runs]
+        if target_force_n < min(forces):  # dearer force, less of it
+            runs += run_oracle_prices(seeds, [10.0 * max(lams)])
+        elif target_force_n > max(forces):
+            runs += run_oracle_prices(seeds, [0.1 * min(lams)])
+        else:
+            break
     lam = price_for_force(runs, target_force_n)
     if all(abs(lam / r.force_price_per_kn - 1) > 1e-6 for r in runs):
         runs += run_oracle_prices(seeds, [lam])

@@ -12,6 +12,9 @@ from truck_env.params import TruckParams
 from truck_env.sensors import MEAS_SCALE, N_MEAS
 
 DT_S = 1e-3
+MEASUREMENT_ONLY = tuple(n for n in baselines.CONTROLLERS
+                         if n not in baselines.PREVIEW_CONTROLLERS)
+"""Controllers that run on the measurements alone (preview-LQR has tests of its own)."""
 
 
 def test_controller_names_and_gains_registry() -> None:
@@ -21,7 +24,7 @@ def test_controller_names_and_gains_registry() -> None:
     assert not any("oracle" in n for n in baselines.CONTROLLERS)  # none reads hidden state
 
 
-@pytest.mark.parametrize("name", baselines.CONTROLLERS)
+@pytest.mark.parametrize("name", MEASUREMENT_ONLY)
 def test_batched_equals_per_truck(name: str, params: TruckParams) -> None:
     """Three trucks on different roads/jets in one batch = three single-truck runs."""
     cases = [paper_random_case(params, duration_s=1.5, seed=s) for s in range(3)]
@@ -35,7 +38,7 @@ def test_batched_equals_per_truck(name: str, params: TruckParams) -> None:
                                    rtol=1e-9, atol=1e-6)
 
 
-@pytest.mark.parametrize("name", baselines.CONTROLLERS)
+@pytest.mark.parametrize("name", MEASUREMENT_ONLY)
 def test_reset_mask_and_state_roundtrip(name: str, params: TruckParams) -> None:
     rng = np.random.default_rng(0)
     for n_envs in (1, 3):
@@ -54,7 +57,7 @@ def test_reset_mask_and_state_roundtrip(name: str, params: TruckParams) -> None:
         np.testing.assert_array_equal(ctrl.get_state(), 0.0)
 
 
-@pytest.mark.parametrize("name", baselines.CONTROLLERS)
+@pytest.mark.parametrize("name", MEASUREMENT_ONLY)
 def test_policy_round_trip(name: str, params: TruckParams) -> None:
     """predict(obs) = clip(compute(obs[:N_MEAS]·scale)/limit); episode_start resets."""
     limit, dt = 25_000.0, 1e-2

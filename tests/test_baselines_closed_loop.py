@@ -13,7 +13,10 @@ from truck_env.plant import discretise, input_matrices, state_space, stiffness_m
 from truck_env.spray import BoomPose, jet_lever_arms, jet_reaction_force_n
 
 DT_S = 1e-3
-ACTIVE = tuple(n for n in baselines.CONTROLLERS if n != "passive")
+MEASUREMENT_ONLY = tuple(n for n in baselines.CONTROLLERS
+                         if n not in baselines.PREVIEW_CONTROLLERS)
+"""Controllers that run on the measurements alone (preview-LQR has tests of its own)."""
+ACTIVE = tuple(n for n in MEASUREMENT_ONLY if n != "passive")
 ZERO_ERROR = ("adrc", "madrc", "conventional", "ladrc", "lmadrc", "lqr", "lqr_ff")
 
 
@@ -71,7 +74,7 @@ def road_case_metrics() -> dict:
              "bump": (bump_case(p, warmup_s=WARMUP_S), WARMUP_S)}
     out = {}
     for case, ((road, jet), skip) in cases.items():
-        for name in baselines.CONTROLLERS:
+        for name in MEASUREMENT_ONLY:
             ctrl = baselines.make_controller(name, p, DT_S, **tuned(name))
             out[case, name] = _metrics(simulate(ctrl, p, road, jet), skip)
     return out
@@ -104,7 +107,7 @@ def test_madrc_clearly_better_than_adrc_under_spray(road_case_metrics) -> None:
     assert np.all(rms_m[1:] < 0.9 * rms_a[1:]), (rms_m, rms_a)
 
 
-@pytest.mark.parametrize("name", baselines.CONTROLLERS)
+@pytest.mark.parametrize("name", MEASUREMENT_ONLY)
 @pytest.mark.parametrize("dt_s", [1e-3, 1e-2])
 def test_linearised_closed_loop_is_stable(name: str, dt_s: float, params: TruckParams) -> None:
     """Nominal gains: every eigenvalue of the discrete closed loop inside the unit circle."""

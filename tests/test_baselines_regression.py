@@ -37,6 +37,9 @@ from truck_env.sensors import (
 )
 
 DT_S = 1e-3
+MEASUREMENT_ONLY = tuple(n for n in baselines.CONTROLLERS
+                         if n not in baselines.PREVIEW_CONTROLLERS)
+"""Controllers that run on the measurements alone (preview-LQR has tests of its own)."""
 N_STEPS = 30
 N_TRUCKS = 3
 RESET_STEP = 15
@@ -126,7 +129,7 @@ PINNED: dict[str, tuple[list[float], float, float]] = {
 """Per controller: forces of truck 0 at the last step [N], Σ|U| and Σ w·U over the run [N]."""
 
 
-@pytest.mark.parametrize("name", baselines.CONTROLLERS)
+@pytest.mark.parametrize("name", MEASUREMENT_ONLY)
 def test_forces_match_pinned_reference(name: str) -> None:
     """Batched (3 trucks) forces equal the pinned outputs of the reference implementation."""
     u = run(name)
@@ -140,7 +143,7 @@ def test_forces_match_pinned_reference(name: str) -> None:
     assert (weights() * u).sum() == pytest.approx(checksum, rel=0, abs=rtol * scale)
 
 
-@pytest.mark.parametrize("name", baselines.CONTROLLERS)
+@pytest.mark.parametrize("name", MEASUREMENT_ONLY)
 def test_single_truck_path_equals_batched_path(name: str) -> None:
     """The n_envs = 1 fast path and the batched path give the same forces (≤ 1e-12 rel.)."""
     batched = run(name)

@@ -246,8 +246,8 @@ def test_episode_inputs_reproduce_the_env_and_the_replay_the_plan() -> None:
 
 def test_flat_road_without_spray_needs_no_force() -> None:
     """From the env's spec of a flat road at zero flow the plan is exactly zero force."""
+    from truck_env.episodes import EpisodeSpec
     from truck_env.profiles import PoseSchedule
-    from truck_env.scenarios import EpisodeSpec
 
     params = TruckParams()
     b = params.boom
@@ -277,6 +277,6 @@ def test_gains_validation() -> None:
 
 
 def test_not_in_the_causal_registry() -> None:
-    assert "oracle_lq" not in baselines.CONTROLLERS + baselines.PREVIEW_CONTROLLERS
+    assert "oracle_lq" not in baselines.CONTROLLERS
     with pytest.raises(ValueError, match="unknown controller"):
         baselines.make_controller("oracle_lq", TruckParams(), 1e-3)

@@ -62,7 +62,8 @@ def test_closed_loop_path_reproduces_the_env_path() -> None:
     """The closed loop on the env's episode inputs gives the env's metrics (lqr_ff)."""
     params = TruckParams()
     dt = params.sim.plant_dt_s
-    kw = {"duration_s": 1.0}
+    kw = {"duration_s": 4.0}  # past the start-up levelling, whose fast forces the
+    # control-step samples of the env info resolve less well
     env = env_batch(baselines.make_controller("lqr_ff", params, dt, 2), (0, 1), kw)
     for seed, want in zip((0, 1), env, strict=True):
         got = closed_loop_summary(baselines.make_controller("lqr_ff", params, dt), seed,
