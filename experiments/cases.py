@@ -41,7 +41,7 @@ CONTROLLER_LABELS: dict[str, str] = {
     "passive": "Passive", "adrc": "ADRC", "madrc": "MADRC",
     "conventional": "Conventional-model ADRC", "ladrc": "LADRC", "lmadrc": "LMADRC",
     "lqr": "LQR", "lqr_ff": "LQR + jet FF", "preview_lqr": "Preview-LQR",
-    "agent": "RL agent (residual)",
+    "agent": "RL agent (residual)", "oracle_lq": "Oracle LQ (clairvoyant)",
 }
 AGENT_KEY = "agent"
 

@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import multiprocessing
 import os
+import sys
 import time
 from collections.abc import Sequence
 from concurrent.futures import ProcessPoolExecutor, wait
@@ -72,6 +73,9 @@ class HarnessConfig:
     env_id: str = ENV_ID
     robustness: bool = True
     """Run the robustness suite too (experiments.robustness; off with --quick)."""
+    oracle: bool = True
+    """Add the clairvoyant oracle's rows at MADRC's force (experiments.oracle_rows; off with
+    --quick)."""
 
     def __post_init__(self) -> None:
         if not self.seeds:
@@ -88,7 +92,8 @@ class HarnessConfig:
 
 def quick_config(**changes: Any) -> HarnessConfig:
     """The ``--quick`` configuration: 2 road seeds, 1 sensitivity seed, 2 points per sweep."""
-    base = {"seeds": (0, 1), "sensitivity_seeds": (0,), "quick": True, "robustness": False}
+    base = {"seeds": (0, 1), "sensitivity_seeds": (0,), "quick": True, "robustness": False,
+            "oracle": False}
     return HarnessConfig(**{**base, **changes})
 
 
@@ -181,6 +186,15 @@ def compute(cfg: HarnessConfig, progress: bool = True) -> tuple[tables.Results, 
     t0 = time.perf_counter()
     done = run_batches(batches, cfg.env_id, cfg.jobs, progress, cfg.agent_path)
     by_key = collect(done)
+    oracle_facts: list[dict[str, Any]] = []
+    if cfg.oracle:
+        from .oracle_rows import ORACLE_KEY, oracle_tasks
+
+        if progress:
+            print("oracle: pricing it at MADRC's force on every case ...", file=sys.stderr)
+        tasks, oracle_facts = oracle_tasks(by_key, cfg.seeds, cfg.jobs)
+        by_key.update(tasks)
+        controllers.append(ORACLE_KEY)
     scen: dict[str, Any] = {}
     for b in done:
         for case, desc in b.scenarios.items():
@@ -189,7 +203,7 @@ def compute(cfg: HarnessConfig, progress: bool = True) -> tuple[tables.Results, 
              "n_trucks": sum(len(b) for b in batches),
              "batch_times_s": [b.elapsed_s for b in done],
              "batch_cpu_s": [b.cpu_s for b in done], "batch_sizes": [len(b.slots) for b in done],
-             "agent": agent_note,
+             "agent": agent_note, "oracle": oracle_facts,
              "agent_env_kwargs": agent_env_kwargs, "jobs": cfg.jobs,
              "scenario_parameters": {c: scen[c] for c in CASES if c in scen}}
     return (tables.Results(by_key, tuple(controllers), cfg.seeds, agent_note), sweeps, facts)
@@ -302,7 +316,8 @@ def controller_gains(controllers: Sequence[str]) -> dict[str, Any]:
     """The nominal gains of every baseline run (fields of its gains dataclass, with units)."""
     import baselines
 
-    return {c: asdict(baselines.default_gains(c)) for c in controllers if c != AGENT_KEY}
+    return {c: asdict(baselines.default_gains(c)) for c in controllers
+            if c in baselines.CONTROLLERS}
 
 
 def results_json(res: tables.Results, tabs: Sequence[report.Table], cfg: HarnessConfig,
@@ -419,6 +434,8 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-robustness", action="store_true",
                    help="skip the robustness suite (also skipped by --quick)")
+    p.add_argument("--no-oracle", action="store_true",
+                   help="skip the clairvoyant oracle's rows (also skipped by --quick)")
     return p.parse_args(argv)
 
 
@@ -428,6 +445,8 @@ def main(argv: Sequence[str] | None = None) -> int:
                                "include_agent": not args.no_agent, "agent_path": args.agent}
     if args.no_robustness:
         changes["robustness"] = False
+    if args.no_oracle:
+        changes["oracle"] = False
     if args.seeds is not None:
         if args.seeds < 1:
             raise SystemExit(f"--seeds = {args.seeds} must be >= 1")

@@ -73,8 +73,30 @@ def _unit(q: str) -> str:
     return pv.QUANTITY_UNITS[q]
 
 
+REFERENCES = ("preview_lqr", AGENT_KEY, "oracle_lq")
+"""Rows every paper table gets after the paper's controllers, where they were run."""
+
+
 def _with_agent(res: Results, rows: Sequence[str]) -> list[str]:
-    return [*rows, AGENT_KEY] if AGENT_KEY in res.controllers else list(rows)
+    """The paper's ``rows`` and then the references that ran (preview-LQR, agent, oracle)."""
+    return [*rows, *(r for r in REFERENCES if r in res.controllers and r not in rows)]
+
+
+def cost_j(res: Results, case: str, controller: str, group: str = MAIN,
+           variant: str = "") -> float:
+    """J = Σ_c mean RMS_c / mean passive RMS_c (the tables' definition: from the means)."""
+    return sum(res.mean(case, controller, f"{q}_rms", group, variant)
+               / res.mean(case, "passive", f"{q}_rms", group, variant) for q in QUANTITIES)
+
+
+def gap_closed_pct(res: Results, case: str, controller: str) -> float | None:
+    """(J_MADRC − J_x) / (J_MADRC − J_oracle) [%], None without the oracle's row."""
+    if not res.has(case, "oracle_lq") or not res.has(case, "madrc"):
+        return None
+    jm, jo = cost_j(res, case, "madrc"), cost_j(res, case, "oracle_lq")
+    if not jm - jo > 0:
+        return None
+    return 100.0 * (jm - cost_j(res, case, controller)) / (jm - jo)
 
 
 def table2(res: Results, stroke_limit_m: float | None = None) -> Table:
@@ -210,16 +232,21 @@ def all_controllers(res: Results, stroke_limit_m: float) -> Table:
             vals = [res.mean(case, c, m) for m in ALL_METRICS]
             cost = sum(res.mean(case, c, f"{q}_rms") / passive[q] for q in QUANTITIES)
             crossed = sum(limits_crossed(x, stroke_limit_m) for x in res.summaries(case, c))
-            rows.append((case, label(c), len(res.summaries(case, c)), *vals, cost, crossed))
+            rows.append((case, label(c), len(res.summaries(case, c)), *vals, cost,
+                         gap_closed_pct(res, case, c), crossed))
     cols = tuple(f"{METRIC_BY_KEY[m].label} [{METRIC_BY_KEY[m].display_unit}]"
                  for m in ALL_METRICS)
     return Table("all_controllers", "All controllers on all cases (means over seeds)",
-                 ("case", "controller", "seeds", *cols, "cost J [-]", "limit crossed"),
+                 ("case", "controller", "seeds", *cols, "cost J [-]", "gap closed [%]",
+                  "limit crossed"),
                  tuple(rows), notes=(
                      f"limit crossed: episodes whose stroke passed the bump stop "
                      f"(±{1e3 * stroke_limit_m:g} mm) or with a tyre load < 0; the linear "
                      "model runs on, as in the paper's 10 s simulations (no termination).",
                      "J = sum over heave, pitch, roll of RMS / passive RMS (passive = 3).",
+                     "gap closed = (J_MADRC - J) / (J_MADRC - J_oracle): the share of the way "
+                     "from MADRC to the clairvoyant optimum at MADRC's force RMS "
+                     "(experiments/oracle_rows.py; the oracle knows the future road and jet).",
                      "Power = mean / peak over time of sum_i |U_i * stroke rate_i| at the "
                      "control rate; stroke max = largest |stroke| of the 6 struts."))
 
