@@ -20,31 +20,24 @@ from truck_env.params import (
     table1_params,
 )
 
-SCALAR_CASES = [
-    # (class, field, bad value, range printed in the message)
-    *((VehicleParams, f, bad, "(0.0, inf)") for f in (
-        "chassis_mass_kg", "boom_mass_kg", "pitch_inertia_kgm2", "roll_inertia_kgm2",
-        "track_m", "front_axle_m", "middle_axle_m", "stroke_limit_m") for bad in (0.0, -1.0)),
-    (VehicleParams, "chassis_mass_kg", math.nan, "(0.0, inf)"),
-    (VehicleParams, "track_m", math.inf, "(0.0, inf)"),
-    (VehicleParams, "rear_axle_m", 1.0, "(1.05, inf)"),  # must lie behind the middle axle
-    (BoomParams, "hinge_distance_m", 0.0, "(0.0, inf)"),
-    (BoomParams, "boom_length_m", -18.0, "(0.0, inf)"),
-    (BoomParams, "boom_cg_distance_m", 18.5, "(0.0, 18.0]"),
-    (BoomParams, "outlet_area_m2", 0.0, "(0.0, inf)"),
-    (BoomParams, "hinge_height_m", 6.0, "[-5.0, 5.0]"),
-    (BoomParams, "luffing_deg", 91.0, "[0.0, 90.0]"),
-    (BoomParams, "luffing_deg", -1.0, "[0.0, 90.0]"),
-    (BoomParams, "rotation_deg", 181.0, "[-180.0, 180.0]"),
-    (BoomParams, "jet_elevation_deg", -90.5, "[-90.0, 90.0]"),
-    (BoomParams, "jet_azimuth_deg", math.nan, "[-180.0, 180.0]"),
-    (WaterParams, "density_kg_m3", 100.0, "[500.0, 2000.0]"),
-    (SimulationParams, "plant_dt_s", 0.0, "(0.0, 0.01]"),
-    (SimulationParams, "plant_dt_s", 0.02, "(0.0, 0.01]"),
-]
+
+def _range_cases() -> list[tuple]:
+    """(class, field, bad value, range printed in the message) for every ranged field: just
+    below and above its range, NaN and inf."""
+    out = []
+    for cls in (VehicleParams, BoomParams):
+        for name, (lo, hi) in cls.RANGES.items():
+            below = lo - max(abs(lo), 1.0) * 0.5
+            for bad in (below, hi * 2.0 + 1.0, math.nan, math.inf):
+                out.append((cls, name, bad, f"[{lo}, {hi}]"))
+    out += [(WaterParams, "density_kg_m3", 100.0, "[500.0, 2000.0]"),
+            (SimulationParams, "plant_dt_s", 0.0, "[1e-05, 0.01]"),
+            (SimulationParams, "plant_dt_s", 1e-300, "[1e-05, 0.01]"),
+            (SimulationParams, "plant_dt_s", 0.02, "[1e-05, 0.01]")]
+    return out
 
 
-@pytest.mark.parametrize(("cls", "name", "bad", "allowed"), SCALAR_CASES)
+@pytest.mark.parametrize(("cls", "name", "bad", "allowed"), _range_cases())
 def test_scalar_validation_names_field_value_and_range(cls, name, bad, allowed) -> None:
     """Every out-of-range field is rejected with ``Class.field = value ... range``."""
     with pytest.raises(ValueError) as info:
@@ -54,16 +47,42 @@ def test_scalar_validation_names_field_value_and_range(cls, name, bad, allowed) 
     assert f"allowed range {allowed}" in msg
 
 
+@pytest.mark.parametrize("bad", [True, "2.0", None, 1 + 0j, [2.0]])
+@pytest.mark.parametrize(("cls", "name"), [(VehicleParams, "track_m"),
+                                           (BoomParams, "luffing_deg"),
+                                           (WaterParams, "density_kg_m3"),
+                                           (SimulationParams, "plant_dt_s")])
+def test_a_number_must_be_a_real_number(cls, name, bad) -> None:
+    """Bools, numeric strings, None, complex numbers and lists are refused, not coerced."""
+    with pytest.raises(TypeError, match=rf"{cls.__name__}\.{name} must be a real number"):
+        cls(**{name: bad})
+
+
+def test_ints_and_numpy_numbers_are_stored_as_floats() -> None:
+    v = VehicleParams(chassis_mass_kg=25_649, track_m=np.float32(2.0))
+    assert type(v.chassis_mass_kg) is float and type(v.track_m) is float
+
+
+def test_axle_order_and_boom_centre_of_mass_name_both_fields() -> None:
+    with pytest.raises(ValueError, match=r"rear_axle_m = 1\.0 .*middle_axle_m = 1\.05"):
+        VehicleParams(rear_axle_m=1.0)
+    with pytest.raises(ValueError, match=r"boom_cg_distance_m = 8\.4 .*boom_length_m = 1\.0"):
+        BoomParams(boom_length_m=1.0)
+
+
 PER_WHEEL = ("unsprung_mass_kg", "suspension_stiffness_n_per_m", "suspension_damping_ns_per_m",
              "tyre_stiffness_n_per_m")
 
 
 @pytest.mark.parametrize("name", PER_WHEEL)
 def test_per_wheel_validation(name: str) -> None:
-    """Per-wheel tuples: exactly 6 positive finite entries; the bad index is named."""
+    """Per-wheel tuples: exactly 6 real entries in range; the bad index is named."""
     good = getattr(VehicleParams(), name)
-    with pytest.raises(ValueError, match=rf"VehicleParams\.{name}\[3\] = -1\.0 .*\(0\.0, inf\)"):
+    lo, hi = VehicleParams.WHEEL_RANGES[name]
+    with pytest.raises(ValueError, match=rf"VehicleParams\.{name}\[3\] = -1\.0 .*\[{lo}, {hi}\]"):
         VehicleParams(**{name: (*good[:3], -1.0, *good[4:])})
+    with pytest.raises(TypeError, match=rf"VehicleParams\.{name}\[0\] must be a real number"):
+        VehicleParams(**{name: (True, *good[1:])})
     with pytest.raises(ValueError, match=rf"VehicleParams\.{name} has 5 entries"):
         VehicleParams(**{name: good[:5]})
     with pytest.raises(TypeError, match=rf"VehicleParams\.{name} must be a sequence"):
@@ -79,7 +98,7 @@ def test_plant_step_too_large_for_wheel_hop_is_rejected() -> None:
     max_dt = 1.0 / (MIN_SAMPLES_PER_HOP_PERIOD * hop_hz)
     assert max_dt == pytest.approx(5.62e-3, abs=1e-5)
     TruckParams(sim=SimulationParams(plant_dt_s=0.99 * max_dt))
-    too_large = r"SimulationParams\.plant_dt_s = 0\.006 .*\(0\.0, 0\.0056"
+    too_large = r"SimulationParams\.plant_dt_s = 0\.006 s .*wheel hop.*\(0, 0\.0056"
     with pytest.raises(ValueError, match=too_large):
         TruckParams(sim=SimulationParams(plant_dt_s=0.006))
     # a stiffer tyre raises the hop frequency and tightens the limit

@@ -295,11 +295,11 @@ def test_triangle_bump_height_length_side(side: str, on: tuple[int, int]) -> Non
 
 _BAD = [
     (SineRoad, {"amplitude_m": -0.1}, "amplitude_m", "-0.1", "[0.0, 0.5]"),
-    (SineRoad, {"wavelength_m": 0.0}, "wavelength_m", "0.0", "(0.0, 10000.0]"),
+    (SineRoad, {"wavelength_m": 0.0}, "wavelength_m", "0.0", "[0.1, 10000.0]"),
     (SineRoad, {"phase_rad": 7.0}, "phase_rad", "7.0", "[-6.28"),
     (SineRoad, {"start_m": math.nan}, "start_m", "nan", "[-1000000.0, 1000000.0]"),
     (TriangleBump, {"height_m": 0.6}, "height_m", "0.6", "[0.0, 0.5]"),
-    (TriangleBump, {"length_m": 0.0}, "length_m", "0.0", "(0.0, 20.0]"),
+    (TriangleBump, {"length_m": 0.0}, "length_m", "0.0", "[0.01, 20.0]"),
     (TriangleBump, {"start_m": math.inf}, "start_m", "inf", "[-1000000.0, 1000000.0]"),
     (TriangleBump, {"side": "middle"}, "side", "'middle'", "('left', 'right', 'both')"),
     (ISO8608Road, {"length_m": -1.0}, "length_m", "-1.0", "(0.0, 10000000.0]"),

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .params import N_WHEELS, _check_range
+from .params import N_WHEELS, _check_range, _set_range
 from .plant import N_STATE, StateSpace
 
 ACTION_LAYOUTS = ("wheels", "axle_pairs")
@@ -28,9 +28,18 @@ right strut. The pairs cannot roll the truck: on a left-right symmetric truck (b
 centre line) the roll response is exactly the base controller's, whatever the action."""
 
 
+def check_lag(owner: str, name: str, value: object) -> float:
+    """A servo lag [s]: 0 or in [MIN_LAG_S, MAX_LAG_S] (ValueError / TypeError naming it)."""
+    v = _check_range(owner, name, value, 0.0, MAX_LAG_S)
+    if 0.0 < v < MIN_LAG_S:
+        raise ValueError(f"{owner}.{name} = {value!r} s is outside the allowed values: 0 (no "
+                         f"lag) or [{MIN_LAG_S}, {MAX_LAG_S}] s")
+    return v
+
+
 def n_action(layout: str) -> int:
     """Action entries of a layout (6 or 3); ValueError names the allowed layouts."""
-    if layout not in ACTION_LAYOUTS:
+    if not isinstance(layout, str) or layout not in ACTION_LAYOUTS:
         raise ValueError(f"action_layout = {layout!r}; allowed: {ACTION_LAYOUTS}")
     return N_WHEELS if layout == "wheels" else N_WHEELS // 2
 
@@ -50,22 +59,36 @@ DEFAULT_RESIDUAL_SCALE = 0.2
 the default limit, enough to correct a baseline, too little to override it by accident."""
 
 
+FORCE_LIMIT_RANGE_N = (100.0, 1e6)
+"""Allowed force limit per strut [N]: below 100 N an actuator does nothing to a 30 t truck;
+1 MN is ~20× the static load per wheel."""
+MIN_LAG_S = 1e-5
+"""Shortest non-zero servo lag [s] (16 kHz bandwidth, far beyond any hydraulic servo): below
+it the exact discretisation of the 1/τ pole loses accuracy (measured: the plant map moves by
+3e-9 relative at τ = 1e-12 s and turns NaN at 1e-100 s); use 0 for an instant servo."""
+MAX_LAG_S = 1.0
+"""Longest servo lag [s] (bandwidth 0.16 Hz, below the body modes)."""
+
+
 @dataclass(frozen=True)
 class ActuatorParams:
     """Actuator model shared by all six struts."""
 
     force_limit_n: float = DEFAULT_FORCE_LIMIT_N
-    """Saturation of the commanded force, ±force_limit_n per wheel [N]; also the action scale."""
+    """Saturation of the commanded force, ±force_limit_n per wheel [N], in
+    :data:`FORCE_LIMIT_RANGE_N`; also the action scale."""
     lag_s: float = 0.0
-    """Time constant τ of the servo's first-order lag [s]; 0 = the force follows at once."""
+    """Time constant τ of the servo's first-order lag [s]: 0 (the force follows at once) or in
+    [:data:`MIN_LAG_S`, :data:`MAX_LAG_S`]."""
     residual_scale: float = DEFAULT_RESIDUAL_SCALE
-    """With a base controller: action 1 adds residual_scale·force_limit_n [N] to its force."""
+    """With a base controller: action 1 adds residual_scale·force_limit_n [N] to its force;
+    a fraction of the limit, in (0, 1]."""
 
     def __post_init__(self) -> None:
-        owner = type(self).__name__
-        _check_range(owner, "force_limit_n", self.force_limit_n, 0.0, 1e6, lo_open=True)
-        _check_range(owner, "lag_s", self.lag_s, 0.0, 1.0)
-        _check_range(owner, "residual_scale", self.residual_scale, 0.0, 10.0, lo_open=True)
+        _set_range(self, "force_limit_n", *FORCE_LIMIT_RANGE_N)
+        check_lag(type(self).__name__, "lag_s", self.lag_s)
+        object.__setattr__(self, "lag_s", float(self.lag_s))
+        _set_range(self, "residual_scale", 0.0, 1.0, lo_open=True)
 
     @property
     def has_lag(self) -> bool:

@@ -69,7 +69,7 @@ class PaperCalibration:
                              ("bump_length_m", 0.05, 20.0), ("bump_max_flow_lps", 0.0, 500.0),
                              ("observer_ratio", 1.0, 50.0), ("sine_amplitude_m", 0.0, 0.5),
                              ("sine_wavelength_m", 0.1, 1000.0)):
-            _check_range(owner, name, float(getattr(self, name)), lo, hi)
+            _check_range(owner, name, getattr(self, name), lo, hi)
         bw = tuple(float(v) for v in self.controller_bandwidth_rad_s)
         if len(bw) != 3:
             raise ValueError(f"{owner}.controller_bandwidth_rad_s has {len(bw)} entries; 3 "
@@ -119,6 +119,8 @@ PAPER = load_paper_calibration()
 
 def calibration(name: str) -> PaperCalibration:
     """:data:`PAPER` or :data:`ASSUMED_V0` by name (see :data:`CALIBRATIONS`)."""
+    if not isinstance(name, str):
+        raise TypeError(f"calibration must be a name {CALIBRATIONS}, got {name!r}")
     if name == "paper":
         return PAPER
     if name == "assumed":

@@ -50,13 +50,22 @@ from typing import Any
 from .actuator import (
     DEFAULT_FORCE_LIMIT_N,
     DEFAULT_RESIDUAL_SCALE,
+    FORCE_LIMIT_RANGE_N,
     ActuatorParams,
+    check_lag,
     n_action,
 )
 from .episodes import DomainRandomization
 from .fused import ROAD_SAMPLINGS
 from .observation import DEFAULT_PREVIEW_SCALE_M, ObservationConfig
-from .params import SimulationParams, TruckParams
+from .params import (
+    MIN_PLANT_DT_S,
+    SimulationParams,
+    TruckParams,
+    _check_range,
+    check_bool,
+    check_int,
+)
 from .reward import RewardWeights
 from .scenarios import (
     DEFAULT_SCENARIO,
@@ -66,6 +75,7 @@ from .scenarios import (
     make_scenario,
 )
 from .sensor_errors import IDEAL, SensorErrors
+from .steps import MAX_CHUNK_STEPS, plant_steps_per_control
 from .termination import TerminationLimits
 
 RESET_OPTIONS = ("scenario", "scenario_kwargs", "road_seed", "randomization")
@@ -128,22 +138,33 @@ def build_config(scenario: str | Scenario = DEFAULT_SCENARIO,
                  preview_scale_m: float = DEFAULT_PREVIEW_SCALE_M,
                  chunk_steps: int | None = None, render_mode: str | None = None,
                  road_sampling: str = "plant", action_layout: str = "wheels") -> EnvConfig:
-    """Validate the env's keyword arguments into an :class:`EnvConfig`."""
+    """Validate the env's keyword arguments into an :class:`EnvConfig` (errors name the
+    keyword argument, its value and what is allowed)."""
     params = TruckParams() if params is None else params
     if not isinstance(params, TruckParams):
         raise TypeError(f"params must be a TruckParams, got {type(params).__name__}")
     if plant_dt_s is not None:
-        params = params.with_changes(sim=SimulationParams(plant_dt_s=float(plant_dt_s)))
+        dt = _check_range("", "plant_dt_s", plant_dt_s, MIN_PLANT_DT_S, 0.01)
+        params = params.with_changes(sim=SimulationParams(plant_dt_s=dt))
+    control_dt_s = _check_range("", "control_dt_s", control_dt_s, 0.0, 1.0, lo_open=True)
+    plant_steps_per_control(control_dt_s, params.sim.plant_dt_s)
+    force_limit_n = _check_range("", "force_limit_n", force_limit_n, *FORCE_LIMIT_RANGE_N)
+    actuator_lag_s = check_lag("", "actuator_lag_s", actuator_lag_s)
+    residual_scale = _check_range("", "residual_scale", residual_scale, 0.0, 1.0,
+                                  lo_open=True)
+    include_base_force = check_bool("", "include_base_force", include_base_force)
+    if chunk_steps is not None:
+        chunk_steps = check_int("", "chunk_steps", chunk_steps, 1, MAX_CHUNK_STEPS)
     n_action(action_layout)  # validates
-    if road_sampling not in ROAD_SAMPLINGS:
+    if not isinstance(road_sampling, str) or road_sampling not in ROAD_SAMPLINGS:
         raise ValueError(f"road_sampling = {road_sampling!r}; allowed: {ROAD_SAMPLINGS}")
     if render_mode not in RENDER_MODES:
         raise ValueError(f"render_mode = {render_mode!r}; allowed: {RENDER_MODES}")
     if sensors is not None and sensor_noise_std is not None:
         raise ValueError("give sensor errors either as sensors= or as sensor_noise_std=, not "
                          "both")
-    errors = (SensorErrors(noise_std=sensor_noise_std) if sensor_noise_std is not None
-              else SensorErrors.from_any(sensors))
+    errors = (_named("sensor_noise_std", SensorErrors, noise_std=sensor_noise_std)
+              if sensor_noise_std is not None else SensorErrors.from_any(sensors))
     if base_controller is None and include_base_force:
         raise ValueError("include_base_force=True needs a base_controller")
     if base_controller is None and controller_kwargs:
@@ -155,23 +176,47 @@ def build_config(scenario: str | Scenario = DEFAULT_SCENARIO,
         missing = [m for m in ("reset", "compute") if not callable(getattr(base_controller,
                                                                            m, None))]
         if missing:
-            raise TypeError(f"base_controller object lacks method(s) {missing} (Contract 2)")
+            raise TypeError(f"base_controller object lacks method(s) {missing} (Contract 2), "
+                            f"got {base_controller!r}")
     return EnvConfig(
         params=params,
-        scenario=make_scenario(scenario, **dict(scenario_kwargs or {})),
+        scenario=make_scenario(scenario, **_mapping("scenario_kwargs", scenario_kwargs)),
         randomization=DomainRandomization.from_any(randomization),
         base_controller=base_controller,
-        controller_kwargs=tuple(sorted(dict(controller_kwargs or {}).items())),
-        control_dt_s=float(control_dt_s),
+        controller_kwargs=tuple(sorted(_mapping("controller_kwargs",
+                                                controller_kwargs).items())),
+        control_dt_s=control_dt_s,
         actuator=ActuatorParams(force_limit_n=force_limit_n, lag_s=actuator_lag_s,
                                 residual_scale=residual_scale),
         reward_weights=_dataclass_from(RewardWeights, reward_weights, "reward_weights"),
         termination=_dataclass_from(TerminationLimits, termination, "termination"),
-        observation=ObservationConfig(include_base_force=bool(include_base_force),
-                                      preview_distances_m=tuple(preview_distances_m),
+        observation=ObservationConfig(include_base_force=include_base_force,
+                                      preview_distances_m=preview_distances_m,
                                       preview_scale_m=preview_scale_m),
         chunk_steps=chunk_steps, render_mode=render_mode, road_sampling=road_sampling,
         action_layout=action_layout, sensors=errors)
+
+
+def _mapping(name: str, value: Any) -> dict[str, Any]:
+    """A keyword-argument dict (None: empty); anything else raises TypeError naming it."""
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping):
+        raise TypeError(f"{name} must be a dict of keyword arguments or None, got {value!r} "
+                        f"of type {type(value).__name__}")
+    bad = [k for k in value if not isinstance(k, str)]
+    if bad:
+        raise TypeError(f"{name}: keys must be argument names (str), got {bad!r}")
+    return dict(value)
+
+
+def _named(name: str, build: Any, **kwargs: Any) -> Any:
+    """``build(**kwargs)`` with its ValueError / TypeError prefixed by the kwarg's name (the
+    dataclass names its own field, which the caller did not write)."""
+    try:
+        return build(**kwargs)
+    except (ValueError, TypeError) as exc:
+        raise type(exc)(f"{name}: {exc}") from exc
 
 
 def make_base_controller(config: EnvConfig, n_envs: int) -> Any:
@@ -200,8 +245,10 @@ class ResetOptions:
 
 def parse_options(config: EnvConfig, options: Mapping[str, Any] | None) -> ResetOptions:
     """Validate reset options against the env's config; unknown keys raise."""
+    if options is not None and not isinstance(options, Mapping):
+        raise TypeError(f"reset(options=...) must be a dict or None, got {options!r}")
     opts = dict(options or {})
-    unknown = sorted(set(opts) - set(RESET_OPTIONS))
+    unknown = sorted(map(str, set(opts) - set(RESET_OPTIONS)))
     if unknown:
         raise ValueError(f"reset(options=...): unknown key(s) {unknown}; allowed: "
                          f"{list(RESET_OPTIONS)}")
@@ -210,7 +257,7 @@ def parse_options(config: EnvConfig, options: Mapping[str, Any] | None) -> Reset
         # scenario_kwargs alone apply to the configured scenario's factory defaults
         default = config.scenario.name if config.scenario.name in SCENARIOS else config.scenario
         scenario = make_scenario(opts.get("scenario", default),
-                                 **dict(opts.get("scenario_kwargs") or {}))
+                                 **_mapping("scenario_kwargs", opts.get("scenario_kwargs")))
     randomization = config.randomization
     if "randomization" in opts:
         randomization = DomainRandomization.from_any(opts["randomization"])

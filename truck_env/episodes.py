@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from .actuator import MIN_LAG_S, check_lag
 from .params import TruckParams, _check_range
 from .profiles import ConstantFlow, FlowProfile, HoldAngle, PoseSchedule
 from .roads import ISO8608_GD_N0_M3, make_road
@@ -32,15 +33,15 @@ from .sensor_errors import MAX_DELAY_STEPS
 Range = tuple[float, float] | None
 
 
-def _check_interval(owner: str, name: str, value: Range, lo: float, hi: float) -> Range:
+def _check_interval(owner: str, name: str, value: Any, lo: float, hi: float) -> Range:
+    """None or a (low, high) pair of real numbers with lo <= low <= high <= hi."""
     if value is None:
         return None
-    try:
-        a, b = (float(v) for v in value)
-    except (TypeError, ValueError) as exc:
-        raise TypeError(f"{owner}.{name} must be None or a (low, high) pair") from exc
-    _check_range(owner, f"{name}[0]", a, lo, hi)
-    _check_range(owner, f"{name}[1]", b, a, hi)
+    if isinstance(value, str | bytes) or not isinstance(value, tuple | list) or len(value) != 2:
+        raise TypeError(f"{owner}.{name} must be None or a (low, high) pair of numbers in "
+                        f"[{lo}, {hi}], got {value!r}")
+    a = _check_range(owner, f"{name}[0]", value[0], lo, hi)
+    b = _check_range(owner, f"{name}[1]", value[1], a, hi)
     return (a, b)
 
 
@@ -69,8 +70,10 @@ class DomainRandomization:
     sprung_mass_scale: Range = (0.9, 1.1)
     """Chassis and boom masses and the body inertias scaled together (e.g. payload, tank)."""
     actuator_lag_s: Range = None
-    """Servo first-order time constant [s], in [0, 0.2]; replaces the env's ``actuator_lag_s``
-    (truck_env.actuator)."""
+    """Servo first-order time constant [s], in [0, 0.2], each end 0 or at least
+    ``actuator.MIN_LAG_S``; replaces the env's ``actuator_lag_s`` (truck_env.actuator). A draw
+    below ``MIN_LAG_S`` (only from a range starting at 0; probability MIN_LAG_S/high) is
+    taken as 0, the instant servo it cannot be told apart from."""
     sensor_noise_scale: Range = None
     """Factor on the env's sensor noise stds (``sensors``), in [0, 10]."""
     sensor_bias_scale: Range = None
@@ -89,6 +92,9 @@ class DomainRandomization:
                              ("sensor_bias_scale", 0.0, 10.0)):
             object.__setattr__(self, name, _check_interval(owner, name, getattr(self, name),
                                                            lo, hi))
+        if self.actuator_lag_s is not None:
+            for i, v in enumerate(self.actuator_lag_s):
+                check_lag(owner, f"actuator_lag_s[{i}]", v)
         d = self.sensor_delay_steps
         if d is not None:
             ok = (isinstance(d, tuple | list) and len(d) == 2
@@ -100,13 +106,17 @@ class DomainRandomization:
             _check_range(owner, "sensor_delay_steps[1]", d[1], d[0], MAX_DELAY_STEPS)
             object.__setattr__(self, "sensor_delay_steps", (int(d[0]), int(d[1])))
         if self.road_classes is not None:
+            if isinstance(self.road_classes, str) or not isinstance(self.road_classes,
+                                                                    tuple | list):
+                raise TypeError(f"{owner}.road_classes must be None or a tuple of ISO 8608 "
+                                f"classes {tuple(ISO8608_GD_N0_M3)}, got {self.road_classes!r}")
             classes = tuple(self.road_classes)
-            bad = [c for c in classes if c not in ISO8608_GD_N0_M3]
+            bad = [c for c in classes if not isinstance(c, str) or c not in ISO8608_GD_N0_M3]
             if bad or not classes:
                 raise ValueError(f"{owner}.road_classes = {self.road_classes!r}; allowed: a "
                                  f"non-empty tuple of {tuple(ISO8608_GD_N0_M3)}")
             object.__setattr__(self, "road_classes", classes)
-        if self.road_kind not in RANDOM_ROAD_KINDS:
+        if not isinstance(self.road_kind, str) or self.road_kind not in RANDOM_ROAD_KINDS:
             raise ValueError(f"{owner}.road_kind = {self.road_kind!r}; allowed: "
                              f"{RANDOM_ROAD_KINDS}")
 
@@ -191,7 +201,8 @@ def sample_episode(scenario: Scenario, params: TruckParams, rng: np.random.Gener
     extra: dict[str, Any] = {}
     if dr is not None:
         if dr.actuator_lag_s is not None:
-            extra["actuator_lag_s"] = float(rng.uniform(*dr.actuator_lag_s))
+            lag = float(rng.uniform(*dr.actuator_lag_s))
+            extra["actuator_lag_s"] = 0.0 if lag < MIN_LAG_S else lag  # see the field's doc
         for name in ("sensor_noise_scale", "sensor_bias_scale"):
             if getattr(dr, name) is not None:
                 extra[name] = float(rng.uniform(*getattr(dr, name)))

@@ -21,11 +21,15 @@ from dataclasses import dataclass
 import numpy as np
 from gymnasium import spaces
 
-from .params import N_WHEELS, _check_range
+from .params import N_WHEELS, _check_range, _set_range, check_bool
 from .sensors import I_ACTUATOR, I_FLOW, I_JET_FORCE, MEAS_SCALE, N_MEAS
 
 DEFAULT_PREVIEW_SCALE_M = 0.05
 """Normalisation of previewed road heights [m]."""
+MAX_PREVIEW_M = 100.0
+"""Farthest preview distance [m] (the random roads are generated that far ahead)."""
+MAX_PREVIEWS = 64
+"""Most preview distances (each adds 2 observation entries and a road lookup per step)."""
 
 
 @dataclass(frozen=True)
@@ -34,17 +38,26 @@ class ObservationConfig:
 
     include_base_force: bool = False
     preview_distances_m: tuple[float, ...] = ()
+    """Distances ahead of the front axle [m], each in [0, :data:`MAX_PREVIEW_M`], at most
+    :data:`MAX_PREVIEWS` of them."""
     preview_scale_m: float = DEFAULT_PREVIEW_SCALE_M
+    """Normalisation of previewed heights [m], in [1e-4, 10]."""
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        d = tuple(float(v) for v in self.preview_distances_m)
-        for i, v in enumerate(d):
-            _check_range(owner, f"preview_distances_m[{i}]", v, 0.0, 100.0)
+        check_bool(owner, "include_base_force", self.include_base_force)
+        object.__setattr__(self, "include_base_force", bool(self.include_base_force))
+        d = self.preview_distances_m
+        if isinstance(d, str | bytes) or not isinstance(d, tuple | list | np.ndarray):
+            raise TypeError(f"{owner}.preview_distances_m must be a sequence of distances [m], "
+                            f"got {d!r} of type {type(d).__name__}")
+        if len(d) > MAX_PREVIEWS:
+            raise ValueError(f"{owner}.preview_distances_m has {len(d)} entries; allowed at "
+                             f"most {MAX_PREVIEWS}")
+        d = tuple(_check_range(owner, f"preview_distances_m[{i}]", v, 0.0, MAX_PREVIEW_M)
+                  for i, v in enumerate(d))
         object.__setattr__(self, "preview_distances_m", d)
-        _check_range(owner, "preview_scale_m", self.preview_scale_m, 0.0, 10.0, lo_open=True)
-        if not isinstance(self.include_base_force, bool):
-            raise TypeError(f"{owner}.include_base_force must be a bool")
+        _set_range(self, "preview_scale_m", 1e-4, 10.0)
 
     @property
     def n_preview(self) -> int:

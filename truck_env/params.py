@@ -9,8 +9,11 @@ in radians by ``*_rad`` properties.
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import dataclass, field, fields, replace
-from typing import Any
+from typing import Any, ClassVar
+
+import numpy as np
 
 GRAVITY_M_S2 = 9.81
 """Standard gravity used for static loads [m/s^2]."""
@@ -26,35 +29,81 @@ MIN_SAMPLES_PER_HOP_PERIOD = 20
 road held constant over one plant step (zero-order hold) is a faithful input."""
 
 
-def _check_range(owner: str, name: str, value: float, lo: float, hi: float,
-                 lo_open: bool = False, hi_open: bool = False) -> None:
-    """Raise ``ValueError`` naming ``owner.name``, the value and the allowed range."""
-    ok = math.isfinite(value)
+def _label(owner: str, name: str) -> str:
+    return f"{owner}.{name}" if owner else name
+
+
+def _interval(lo: float, hi: float, lo_open: bool, hi_open: bool) -> str:
+    return f"{'(' if lo_open else '['}{lo}, {hi}{')' if hi_open else ']'}"
+
+
+def _check_range(owner: str, name: str, value: Any, lo: float, hi: float,
+                 lo_open: bool = False, hi_open: bool = False) -> float:
+    """The one validator of a real parameter: an int or float (numpy's too), not a bool, a
+    string or a complex number, finite and in the range; returns it as a float.
+
+    ``TypeError`` for a value that is not a real number, ``ValueError`` for one outside the
+    range; both name ``owner.name`` (or ``name`` for an empty owner), the value and the
+    allowed range.
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise TypeError(f"{_label(owner, name)} must be a real number (int or float, not "
+                        f"bool or str), got {value!r} of type {type(value).__name__}; allowed "
+                        f"range {_interval(lo, hi, lo_open, hi_open)}")
+    v = float(value)
+    ok = math.isfinite(v)
     if ok:
-        ok = (value > lo if lo_open else value >= lo) and (value < hi if hi_open else value <= hi)
+        ok = (v > lo if lo_open else v >= lo) and (v < hi if hi_open else v <= hi)
     if not ok:
-        left = "(" if lo_open else "["
-        right = ")" if hi_open else "]"
-        raise ValueError(
-            f"{owner}.{name} = {value!r} is outside the allowed range {left}{lo}, {hi}{right}"
-        )
+        raise ValueError(f"{_label(owner, name)} = {value!r} is outside the allowed range "
+                         f"{_interval(lo, hi, lo_open, hi_open)}")
+    return v
 
 
-def _check_positive(owner: str, name: str, value: float) -> None:
-    _check_range(owner, name, value, 0.0, math.inf, lo_open=True, hi_open=True)
+check_real = _check_range
+"""Public name of :func:`_check_range` for the other packages (baselines, experiments)."""
 
 
-def _per_wheel(owner: str, name: str, value: Any) -> tuple[float, ...]:
-    """Validate a per-wheel tuple of 6 positive finite numbers."""
-    try:
-        values = tuple(float(v) for v in value)
-    except TypeError as exc:
-        raise TypeError(f"{owner}.{name} must be a sequence of {N_WHEELS} numbers") from exc
+def _set_range(obj: Any, name: str, lo: float, hi: float, lo_open: bool = False,
+               hi_open: bool = False) -> float:
+    """Validate the field ``name`` of a frozen dataclass and store it as a float."""
+    v = _check_range(type(obj).__name__, name, getattr(obj, name), lo, hi, lo_open, hi_open)
+    object.__setattr__(obj, name, v)
+    return v
+
+
+def check_int(owner: str, name: str, value: Any, lo: int, hi: int) -> int:
+    """An int (numpy's too, not a bool) in [lo, hi]; TypeError / ValueError naming it."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
+        raise TypeError(f"{_label(owner, name)} must be an int (not bool), got {value!r} of "
+                        f"type {type(value).__name__}; allowed range [{lo}, {hi}]")
+    if not lo <= int(value) <= hi:
+        raise ValueError(f"{_label(owner, name)} = {value!r} is outside the allowed range "
+                         f"[{lo}, {hi}]")
+    return int(value)
+
+
+def check_bool(owner: str, name: str, value: Any) -> bool:
+    """A bool (numpy's too); anything else, 0 and 1 included, raises TypeError naming it."""
+    if not isinstance(value, bool | np.bool_):
+        raise TypeError(f"{_label(owner, name)} must be True or False, got {value!r} of type "
+                        f"{type(value).__name__}")
+    return bool(value)
+
+
+def _check_positive(owner: str, name: str, value: Any) -> float:
+    return _check_range(owner, name, value, 0.0, math.inf, lo_open=True, hi_open=True)
+
+
+def _per_wheel(owner: str, name: str, value: Any, lo: float, hi: float) -> tuple[float, ...]:
+    """Validate a per-wheel tuple of 6 numbers in [lo, hi]."""
+    if isinstance(value, str | bytes) or not isinstance(value, tuple | list | np.ndarray):
+        raise TypeError(f"{owner}.{name} must be a sequence of {N_WHEELS} numbers, got "
+                        f"{value!r} of type {type(value).__name__}")
+    values = list(value)
     if len(values) != N_WHEELS:
         raise ValueError(f"{owner}.{name} has {len(values)} entries; exactly {N_WHEELS} required")
-    for i, v in enumerate(values):
-        _check_positive(owner, f"{name}[{i}]", v)
-    return values
+    return tuple(_check_range(owner, f"{name}[{i}]", v, lo, hi) for i, v in enumerate(values))
 
 
 def _six(value: float) -> tuple[float, ...]:
@@ -100,18 +149,34 @@ class VehicleParams:
     hydro-pneumatic struts; a steady 120 L/s jet alone already extends the front-left strut
     by 0.101 m, and the paper's passive truck is simulated without reaching a stop."""
 
+    RANGES: ClassVar[dict[str, tuple[float, float]]] = {
+        "chassis_mass_kg": (1e3, 1e6), "boom_mass_kg": (1.0, 1e5),
+        "pitch_inertia_kgm2": (1e2, 1e8), "roll_inertia_kgm2": (1e2, 1e8),
+        "track_m": (0.5, 5.0), "front_axle_m": (0.1, 20.0), "middle_axle_m": (0.1, 20.0),
+        "rear_axle_m": (0.1, 20.0), "stroke_limit_m": (1e-3, 2.0),
+    }
+    """Allowed range of each scalar field [its unit]: road vehicles from a 1 t van to a 1,000 t
+    crane carrier (mass), inertias to match, tracks and axle distances of road vehicles,
+    struts of 1 mm to 2 m travel; the Table 1 truck is well inside."""
+    WHEEL_RANGES: ClassVar[dict[str, tuple[float, float]]] = {
+        "unsprung_mass_kg": (10.0, 1e4), "suspension_stiffness_n_per_m": (1e3, 1e8),
+        "suspension_damping_ns_per_m": (1e2, 1e7), "tyre_stiffness_n_per_m": (1e4, 1e9),
+    }
+    """Allowed range of each per-wheel entry [its unit] (wheel 10 kg – 10 t, springs and
+    tyres from car to mining truck); the plant step must still resolve the wheel hop
+    (``TruckParams``)."""
+
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        for name in ("unsprung_mass_kg", "suspension_stiffness_n_per_m",
-                     "suspension_damping_ns_per_m", "tyre_stiffness_n_per_m"):
-            object.__setattr__(self, name, _per_wheel(owner, name, getattr(self, name)))
-        for name in ("chassis_mass_kg", "boom_mass_kg", "pitch_inertia_kgm2",
-                     "roll_inertia_kgm2", "track_m", "front_axle_m", "middle_axle_m",
-                     "rear_axle_m", "stroke_limit_m"):
-            _check_positive(owner, name, float(getattr(self, name)))
+        for name, (lo, hi) in self.WHEEL_RANGES.items():
+            object.__setattr__(self, name, _per_wheel(owner, name, getattr(self, name), lo, hi))
+        for name, (lo, hi) in self.RANGES.items():
+            _set_range(self, name, lo, hi)
         # Axle order front > middle > rear along x is what makes a, b, c meaningful.
-        _check_range(owner, "rear_axle_m", self.rear_axle_m, self.middle_axle_m, math.inf,
-                     lo_open=True, hi_open=True)
+        if not self.rear_axle_m > self.middle_axle_m:
+            raise ValueError(f"{owner}.rear_axle_m = {self.rear_axle_m!r} must be larger than "
+                             f"{owner}.middle_axle_m = {self.middle_axle_m!r} (the rear axle "
+                             "is behind the middle one)")
 
     @property
     def sprung_mass_kg(self) -> float:
@@ -207,20 +272,26 @@ class BoomParams:
     geometry: str = "paper"
     """Hinge position and boom direction, one of :data:`JET_GEOMETRIES`."""
 
+    RANGES: ClassVar[dict[str, tuple[float, float]]] = {
+        "hinge_distance_m": (0.0, 20.0), "hinge_height_m": (-5.0, 5.0),
+        "boom_length_m": (0.5, 100.0), "boom_cg_distance_m": (0.1, 100.0),
+        "luffing_deg": (0.0, 90.0), "rotation_deg": (-180.0, 180.0),
+        "jet_elevation_deg": (-90.0, 90.0), "jet_azimuth_deg": (-180.0, 180.0),
+        "outlet_area_m2": (1e-5, 1.0),
+    }
+    """Allowed range of each field [its unit]: booms of aerial appliances up to 100 m, monitor
+    outlets from 3.6 mm to 1.1 m diameter, the angles' full mechanical travel."""
+
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        if self.geometry not in JET_GEOMETRIES:
+        if not isinstance(self.geometry, str) or self.geometry not in JET_GEOMETRIES:
             raise ValueError(f"{owner}.geometry = {self.geometry!r}; allowed: {JET_GEOMETRIES}")
-        for name in ("hinge_distance_m", "boom_length_m", "boom_cg_distance_m",
-                     "outlet_area_m2"):
-            _check_positive(owner, name, float(getattr(self, name)))
-        _check_range(owner, "hinge_height_m", self.hinge_height_m, -5.0, 5.0)
-        _check_range(owner, "boom_cg_distance_m", self.boom_cg_distance_m, 0.0,
-                     self.boom_length_m, lo_open=True)
-        _check_range(owner, "luffing_deg", self.luffing_deg, 0.0, 90.0)
-        _check_range(owner, "rotation_deg", self.rotation_deg, -180.0, 180.0)
-        _check_range(owner, "jet_elevation_deg", self.jet_elevation_deg, -90.0, 90.0)
-        _check_range(owner, "jet_azimuth_deg", self.jet_azimuth_deg, -180.0, 180.0)
+        for name, (lo, hi) in self.RANGES.items():
+            _set_range(self, name, lo, hi)
+        if not self.boom_cg_distance_m <= self.boom_length_m:
+            raise ValueError(f"{owner}.boom_cg_distance_m = {self.boom_cg_distance_m!r} must "
+                             f"not exceed {owner}.boom_length_m = {self.boom_length_m!r} (the "
+                             "centre of mass lies on the boom)")
 
     @property
     def boom_sign(self) -> float:
@@ -253,7 +324,7 @@ class WaterParams:
     """ρ: water density [kg/m³]."""
 
     def __post_init__(self) -> None:
-        _check_range(type(self).__name__, "density_kg_m3", self.density_kg_m3, 500.0, 2000.0)
+        _set_range(self, "density_kg_m3", 500.0, 2000.0)  # foams to heavy brines
 
 
 @dataclass(frozen=True)
@@ -261,11 +332,17 @@ class SimulationParams:
     """Integration settings of the physics core."""
 
     plant_dt_s: float = 1e-3
-    """Plant (physics) step [s]; the paper's ESO sampling step h is also 1 ms-class."""
+    """Plant (physics) step [s], in [:data:`MIN_PLANT_DT_S`, 0.01]; the paper's ESO sampling
+    step h is also 1 ms-class."""
 
     def __post_init__(self) -> None:
-        _check_range(type(self).__name__, "plant_dt_s", self.plant_dt_s, 0.0, 0.01,
-                     lo_open=True)
+        _set_range(self, "plant_dt_s", MIN_PLANT_DT_S, 0.01)
+
+
+MIN_PLANT_DT_S = 1e-5
+"""Shortest plant step [s]: 10 µs resolves 5 kHz, 500× the Table 1 wheel hop (≈9.6 Hz); the
+cost of building the maps grows with the number of plant steps per control step
+(``truck_env.sim.MAX_PLANT_STEPS`` bounds that too)."""
 
 
 INERTIA_MODELS = ("table_total", "parallel_axis")
@@ -298,9 +375,14 @@ class TruckParams:
         if self.inertia_model not in INERTIA_MODELS:
             raise ValueError(f"{owner}.inertia_model = {self.inertia_model!r}; "
                              f"allowed: {INERTIA_MODELS}")
-        max_dt = 1.0 / (MIN_SAMPLES_PER_HOP_PERIOD * self.vehicle.wheel_hop_frequency_hz)
-        _check_range("SimulationParams", "plant_dt_s", self.sim.plant_dt_s, 0.0, max_dt,
-                     lo_open=True)
+        hop_hz = self.vehicle.wheel_hop_frequency_hz
+        max_dt = 1.0 / (MIN_SAMPLES_PER_HOP_PERIOD * hop_hz)
+        if not self.sim.plant_dt_s <= max_dt:
+            raise ValueError(
+                f"SimulationParams.plant_dt_s = {self.sim.plant_dt_s!r} s is too long for the "
+                f"wheel hop at {hop_hz:.4g} Hz (sqrt((k_s + k_t)/m_w)/(2π) of the vehicle's "
+                "unsprung_mass_kg, suspension_stiffness_n_per_m and tyre_stiffness_n_per_m): "
+                f"allowed (0, {max_dt:.4g}] s, {MIN_SAMPLES_PER_HOP_PERIOD} steps per period")
 
     def with_changes(self, **changes: Any) -> TruckParams:
         """Return a copy with top-level fields replaced (validated again)."""

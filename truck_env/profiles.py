@@ -9,13 +9,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
-from .params import _check_positive, _check_range
+from .params import _set_range, check_int
 from .spray import BoomPose
 
 # ---------------------------------------------------------------------------------- flow [L/s]
+
+MAX_FLOW_LPS = 500.0
+"""Largest flow of a profile [L/s]: the biggest fire monitors deliver ~400 L/s."""
+PERIOD_RANGE_S = (0.01, 1e4)
+"""Allowed period of a periodic profile [s]."""
+MAX_TIME_S = 1e5
+"""Largest switching time, ramp duration or horizon of a profile [s] (~28 h)."""
 
 
 @dataclass(frozen=True)
@@ -25,7 +33,7 @@ class ConstantFlow:
     flow_lps: float = 60.0
 
     def __post_init__(self) -> None:
-        _check_range(type(self).__name__, "flow_lps", self.flow_lps, 0.0, 500.0)
+        _set_range(self, "flow_lps", 0.0, MAX_FLOW_LPS)
 
     @property
     def max_flow_lps(self) -> float:
@@ -48,10 +56,9 @@ class SinusoidalFlow:
     phase_rad: float = 0.0
 
     def __post_init__(self) -> None:
-        owner = type(self).__name__
-        _check_range(owner, "max_flow_lps", self.max_flow_lps, 0.0, 500.0)
-        _check_positive(owner, "period_s", self.period_s)
-        _check_range(owner, "phase_rad", self.phase_rad, -2 * math.pi, 2 * math.pi)
+        _set_range(self, "max_flow_lps", 0.0, MAX_FLOW_LPS)
+        _set_range(self, "period_s", *PERIOD_RANGE_S)
+        _set_range(self, "phase_rad", -2 * math.pi, 2 * math.pi)
 
     def __call__(self, t_s: np.ndarray) -> np.ndarray:
         t = np.asarray(t_s, dtype=float)
@@ -70,11 +77,13 @@ class StepFlow:
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        _check_range(owner, "max_flow_lps", self.max_flow_lps, 0.0, 500.0)
-        _check_range(owner, "on_s", self.on_s, 0.0, math.inf, hi_open=True)
+        _set_range(self, "max_flow_lps", 0.0, MAX_FLOW_LPS)
+        _set_range(self, "on_s", 0.0, MAX_TIME_S)
+        if not (isinstance(self.off_s, float) and self.off_s == math.inf):
+            _set_range(self, "off_s", 0.0, MAX_TIME_S)
         if not self.off_s > self.on_s:
             raise ValueError(f"{owner}.off_s = {self.off_s!r} must be > on_s = {self.on_s!r}")
-        _check_range(owner, "ramp_s", self.ramp_s, 0.0, 60.0)
+        _set_range(self, "ramp_s", 0.0, 60.0)
 
     def __call__(self, t_s: np.ndarray) -> np.ndarray:
         t = np.asarray(t_s, dtype=float)
@@ -97,10 +106,11 @@ class RandomFlow:
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        _check_range(owner, "max_flow_lps", self.max_flow_lps, 0.0, 500.0)
-        _check_positive(owner, "mean_hold_s", self.mean_hold_s)
-        _check_range(owner, "ramp_s", self.ramp_s, 0.0, 60.0)
-        _check_positive(owner, "horizon_s", self.horizon_s)
+        _set_range(self, "max_flow_lps", 0.0, MAX_FLOW_LPS)
+        _set_range(self, "mean_hold_s", 0.01, 1e4)
+        _set_range(self, "ramp_s", 0.0, 60.0)
+        _set_range(self, "horizon_s", 1e-3, MAX_TIME_S)  # ≤ 1e7 knots at the shortest hold
+        check_int(owner, "seed", self.seed, 0, 2**63 - 1)
 
     def _knots(self) -> tuple[np.ndarray, np.ndarray]:
         rng = np.random.default_rng(self.seed)
@@ -123,8 +133,13 @@ FlowProfile = ConstantFlow | SinusoidalFlow | StepFlow | RandomFlow
 # ------------------------------------------------------------------------ boom angles [rad]
 
 
-def _check_finite(owner: str, name: str, value: float) -> None:
-    _check_range(owner, name, value, -math.inf, math.inf, lo_open=True, hi_open=True)
+MAX_ANGLE_RAD = 4 * math.pi
+"""Largest |angle| of an angle profile [rad] (two turns); :class:`PoseSchedule` narrows it
+per degree of freedom."""
+
+
+def _check_angle(obj: object, name: str) -> None:
+    _set_range(obj, name, -MAX_ANGLE_RAD, MAX_ANGLE_RAD)
 
 
 @dataclass(frozen=True)
@@ -134,7 +149,12 @@ class HoldAngle:
     value_rad: float
 
     def __post_init__(self) -> None:
-        _check_finite(type(self).__name__, "value_rad", self.value_rad)
+        _check_angle(self, "value_rad")
+
+    @property
+    def span_rad(self) -> tuple[float, float]:
+        """(smallest, largest) angle over time [rad]."""
+        return (self.value_rad, self.value_rad)
 
     def __call__(self, t_s: np.ndarray) -> np.ndarray:
         return np.full(np.shape(t_s), float(self.value_rad))
@@ -150,10 +170,15 @@ class RampAngle:
     duration_s: float = 5.0
 
     def __post_init__(self) -> None:
-        owner = type(self).__name__
-        for name in ("start_rad", "end_rad", "t0_s"):
-            _check_finite(owner, name, getattr(self, name))
-        _check_positive(owner, "duration_s", self.duration_s)
+        for name in ("start_rad", "end_rad"):
+            _check_angle(self, name)
+        _set_range(self, "t0_s", -MAX_TIME_S, MAX_TIME_S)
+        _set_range(self, "duration_s", 1e-3, MAX_TIME_S)
+
+    @property
+    def span_rad(self) -> tuple[float, float]:
+        """(smallest, largest) angle over time [rad]."""
+        return (min(self.start_rad, self.end_rad), max(self.start_rad, self.end_rad))
 
     def __call__(self, t_s: np.ndarray) -> np.ndarray:
         frac = np.clip((np.asarray(t_s, dtype=float) - self.t0_s) / self.duration_s, 0.0, 1.0)
@@ -169,10 +194,14 @@ class SweepAngle:
     period_s: float = 8.0
 
     def __post_init__(self) -> None:
-        owner = type(self).__name__
-        _check_finite(owner, "centre_rad", self.centre_rad)
-        _check_range(owner, "amplitude_rad", self.amplitude_rad, 0.0, math.pi)
-        _check_positive(owner, "period_s", self.period_s)
+        _check_angle(self, "centre_rad")
+        _set_range(self, "amplitude_rad", 0.0, math.pi)
+        _set_range(self, "period_s", *PERIOD_RANGE_S)
+
+    @property
+    def span_rad(self) -> tuple[float, float]:
+        """(smallest, largest) angle over time [rad]."""
+        return (self.centre_rad - self.amplitude_rad, self.centre_rad + self.amplitude_rad)
 
     def __call__(self, t_s: np.ndarray) -> np.ndarray:
         t = np.asarray(t_s, dtype=float)
@@ -190,6 +219,26 @@ class PoseSchedule:
     rotation: AngleProfile
     jet_elevation: AngleProfile
     jet_azimuth: AngleProfile
+
+    SPANS_RAD: ClassVar[dict[str, tuple[float, float]]] = {
+        "luffing": (0.0, 0.5 * math.pi), "rotation": (-2 * math.pi, 2 * math.pi),
+        "jet_elevation": (-0.5 * math.pi, 0.5 * math.pi),
+        "jet_azimuth": (-2 * math.pi, 2 * math.pi),
+    }
+    """Where each angle may go over time [rad]: luffing 0–90°, jet elevation ±90° (as
+    ``BoomParams``), slew and azimuth one turn either way."""
+
+    def __post_init__(self) -> None:
+        for name, (lo, hi) in self.SPANS_RAD.items():
+            prof = getattr(self, name)
+            if not isinstance(prof, HoldAngle | RampAngle | SweepAngle):
+                raise TypeError(f"PoseSchedule.{name} must be a HoldAngle, RampAngle or "
+                                f"SweepAngle, got {type(prof).__name__}")
+            a, b = prof.span_rad
+            slack = 1e-12  # degrees converted to radians may land an ulp outside
+            if not (a >= lo - slack and b <= hi + slack):
+                raise ValueError(f"PoseSchedule.{name} spans [{a!r}, {b!r}] rad; allowed "
+                                 f"[{lo!r}, {hi!r}] rad")
 
     @classmethod
     def hold(cls, luffing_rad: float, rotation_rad: float, jet_elevation_rad: float,

@@ -19,7 +19,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .params import _check_range
+from .params import _set_range
 
 REWARD_TERMS = ("heave", "pitch", "roll", "effort", "stroke")
 """Names of the reward terms, in the order of :func:`reward_terms`'s columns."""
@@ -30,7 +30,8 @@ class RewardWeights:
     """References (units in the names) and dimensionless weights of the reward terms."""
 
     heave_ref_m: float = 0.0025
-    """Z_ref: 2.5 mm, the passive truck's rms heave on ``paper_random`` (Table 2: 2.64 mm)."""
+    """Z_ref: 2.5 mm, the passive truck's rms heave on ``paper_random`` (Table 2: 2.64 mm);
+    in [1e-6, 1] m (the references below in [1e-4, 90]°, the weights in [0, 1e6])."""
     pitch_ref_deg: float = 0.3
     """θ_ref: 0.3°, the passive rms pitch on ``paper_random`` in this model (the 0–120 L/s jet
     dominates it; Table 2 prints 0.077°)."""
@@ -46,12 +47,11 @@ class RewardWeights:
     """Small: keeps the struts away from their stops without dominating."""
 
     def __post_init__(self) -> None:
-        owner = type(self).__name__
-        for name in ("heave_ref_m", "pitch_ref_deg", "roll_ref_deg"):
-            _check_range(owner, name, getattr(self, name), 0.0, math.inf, lo_open=True,
-                         hi_open=True)
+        _set_range(self, "heave_ref_m", 1e-6, 1.0)  # 1 µm … 1 m
+        for name in ("pitch_ref_deg", "roll_ref_deg"):
+            _set_range(self, name, 1e-4, 90.0)  # 0.0001° … 90°
         for name in REWARD_TERMS:
-            _check_range(owner, name, getattr(self, name), 0.0, 1e6)
+            _set_range(self, name, 0.0, 1e6)
 
     @property
     def weights(self) -> np.ndarray:

@@ -26,7 +26,7 @@ from typing import Any, Protocol
 import numpy as np
 from scipy.signal import lfilter
 
-from .params import N_WHEELS, VehicleParams, _check_range
+from .params import N_WHEELS, VehicleParams, _set_range, check_int
 
 ISO8608_N0_CPM = 0.1
 """Reference spatial frequency n0 of ISO 8608 [cycle/m]."""
@@ -63,7 +63,7 @@ def _finite_distances(owner: str, distance_m: Any) -> np.ndarray:
 
 
 def _check_choice(owner: str, name: str, value: Any, allowed: tuple[str, ...]) -> None:
-    if value not in allowed:
+    if not isinstance(value, str) or value not in allowed:
         raise ValueError(f"{owner}.{name} = {value!r}; allowed: {allowed}")
 
 
@@ -96,12 +96,11 @@ class SineRoad:
     start_m: float | None = None
 
     def __post_init__(self) -> None:
-        owner = type(self).__name__
-        _check_range(owner, "amplitude_m", self.amplitude_m, 0.0, 0.5)
-        _check_range(owner, "wavelength_m", self.wavelength_m, 0.0, 1e4, lo_open=True)
-        _check_range(owner, "phase_rad", self.phase_rad, -2 * math.pi, 2 * math.pi)
+        _set_range(self, "amplitude_m", 0.0, 0.5)
+        _set_range(self, "wavelength_m", 0.1, 1e4)
+        _set_range(self, "phase_rad", -2 * math.pi, 2 * math.pi)
         if self.start_m is not None:
-            _check_range(owner, "start_m", self.start_m, -1e6, 1e6)
+            _set_range(self, "start_m", -1e6, 1e6)
 
     def heights_m(self, distance_m: np.ndarray) -> np.ndarray:
         d = _finite_distances(type(self).__name__, distance_m)
@@ -131,9 +130,9 @@ class TriangleBump:
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        _check_range(owner, "height_m", self.height_m, 0.0, 0.5)
-        _check_range(owner, "length_m", self.length_m, 0.0, 20.0, lo_open=True)
-        _check_range(owner, "start_m", self.start_m, -1e6, 1e6)
+        _set_range(self, "height_m", 0.0, 0.5)
+        _set_range(self, "length_m", 0.01, 20.0)
+        _set_range(self, "start_m", -1e6, 1e6)
         _check_choice(owner, "side", self.side, SIDES)
 
     def heights_m(self, distance_m: np.ndarray) -> np.ndarray:
@@ -166,15 +165,13 @@ class _GriddedRandomRoad:
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        _check_range(owner, "length_m", self.length_m, 0.0, 1e7, lo_open=True)
-        _check_range(owner, "dx_m", self.dx_m, 0.0, self._max_dx_m(), lo_open=True)
-        _check_range(owner, "lead_in_m", self.lead_in_m, 0.0, 1e4)
-        if isinstance(self.seed, bool) or not isinstance(self.seed, int | np.integer):
-            raise TypeError(f"{owner}.seed must be an int, got {type(self.seed).__name__}")
-        _check_range(owner, "seed", self.seed, 0, 2**63 - 1)
+        _set_range(self, "length_m", 0.0, 1e7, lo_open=True)
+        _set_range(self, "dx_m", 0.0, self._max_dx_m(), lo_open=True)
+        _set_range(self, "lead_in_m", 0.0, 1e4)
+        check_int(owner, "seed", self.seed, 0, 2**63 - 1)
         _check_choice(owner, "tracks", self.tracks, TRACK_MODES)
         if self.tracks == "correlated":
-            _check_range(owner, "correlation", self.correlation, 0.0, 1.0)
+            _set_range(self, "correlation", 0.0, 1.0)
         elif self.correlation != 0.0:
             raise ValueError(f"{owner}.correlation = {self.correlation!r} is only used with "
                              f"tracks='correlated' (got tracks={self.tracks!r}); allowed: 0.0")
@@ -280,12 +277,12 @@ class ISO8608Road(_GriddedRandomRoad):
         _check_choice(owner, "roughness_class", self.roughness_class,
                       tuple(ISO8608_GD_N0_M3))
         if self.gd_n0_m3 is not None:
-            _check_range(owner, "gd_n0_m3", self.gd_n0_m3, 0.0, 1.0)
-        _check_range(owner, "waviness", self.waviness, 1.0, 4.0)
+            _set_range(self, "gd_n0_m3", 0.0, 1.0)
+        _set_range(self, "waviness", 1.0, 4.0)
         nyquist_cpm = 0.5 / self.dx_m
-        _check_range(owner, "max_frequency_cpm", self.max_frequency_cpm, 0.0, nyquist_cpm,
+        _set_range(self, "max_frequency_cpm", 0.0, nyquist_cpm,
                      lo_open=True, hi_open=True)
-        _check_range(owner, "min_frequency_cpm", self.min_frequency_cpm, 0.0,
+        _set_range(self, "min_frequency_cpm", 0.0,
                      self.max_frequency_cpm, lo_open=True, hi_open=True)
 
     def _max_dx_m(self) -> float:
@@ -359,10 +356,10 @@ class WhiteNoiseRoad(_GriddedRandomRoad):
             raise ValueError(f"{owner}: give at most one of gd_n0_m3 = {self.gd_n0_m3!r} and "
                              f"rms_m = {self.rms_m!r}")
         if self.gd_n0_m3 is not None:
-            _check_range(owner, "gd_n0_m3", self.gd_n0_m3, 0.0, 1.0)
+            _set_range(self, "gd_n0_m3", 0.0, 1.0)
         if self.rms_m is not None:
-            _check_range(owner, "rms_m", self.rms_m, 0.0, 1.0)
-        _check_range(owner, "cutoff_frequency_cpm", self.cutoff_frequency_cpm, 0.0, 1.0,
+            _set_range(self, "rms_m", 0.0, 1.0)
+        _set_range(self, "cutoff_frequency_cpm", 0.0, 1.0,
                      lo_open=True)
 
     @property

@@ -13,8 +13,10 @@ from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 from .calibration import calibration as calibration_values
-from .params import _check_range
+from .params import _check_range, _set_range
 from .profiles import (
+    MAX_FLOW_LPS,
+    PERIOD_RANGE_S,
     ConstantFlow,
     FlowProfile,
     HoldAngle,
@@ -33,6 +35,10 @@ ROAD_MARGIN_M = 5.0
 """Random roads are generated this far beyond the last distance an episode can reach [m]."""
 SEED_HIGH = 2**63 - 1
 """Road and noise seeds are drawn uniformly in [0, SEED_HIGH)."""
+SPEED_RANGE_KMH = (0.0, 120.0)
+"""Allowed driving speed [km/h] (a truck's top speed is ~100 km/h)."""
+DURATION_RANGE_S = (0.01, 3600.0)
+"""Allowed episode length [s]: at least one default control step, at most an hour."""
 
 PAPER_ROAD_CLASS = "A"
 """Roughness class of the ``paper_random`` road before the calibration (``calibration=
@@ -59,19 +65,31 @@ class Scenario:
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        if self.road_kind not in ROAD_KINDS:
+        if not isinstance(self.name, str):
+            raise TypeError(f"{owner}.name must be a str, got {self.name!r}")
+        if not isinstance(self.road_kind, str) or self.road_kind not in ROAD_KINDS:
             raise ValueError(f"{owner}.road_kind = {self.road_kind!r}; allowed: "
                              f"{tuple(ROAD_KINDS)}")
-        object.__setattr__(self, "road_kwargs", tuple(sorted(dict(self.road_kwargs).items())))
+        kw = self.road_kwargs
+        if not isinstance(kw, Mapping):
+            try:
+                kw = dict(kw)
+            except (TypeError, ValueError) as exc:
+                raise TypeError(f"{owner}.road_kwargs must be a dict or (name, value) pairs, "
+                                f"got {self.road_kwargs!r}") from exc
+        if not all(isinstance(k, str) for k in kw):
+            raise TypeError(f"{owner}.road_kwargs: argument names must be strings, got "
+                            f"{sorted(map(repr, kw))}")
+        object.__setattr__(self, "road_kwargs", tuple(sorted(kw.items())))
         if self.is_random_road:
             taken = sorted({"seed", "length_m"} & set(self.road_kwargs_dict))
             if taken:
                 raise ValueError(f"{owner}.road_kwargs must not set {taken}: the env draws "
                                  "the seed and sizes the road")
         make_road(self.road_kind, **self.road_kwargs_dict)  # validates the road arguments
-        _check_range(owner, "speed_kmh", self.speed_kmh, 0.0, 120.0)
-        _check_range(owner, "duration_s", self.duration_s, 0.0, 3600.0, lo_open=True)
-        _check_range(owner, "start_distance_m", self.start_distance_m, -1e5, 1e5)
+        _set_range(self, "speed_kmh", *SPEED_RANGE_KMH)
+        _set_range(self, "duration_s", *DURATION_RANGE_S)
+        _set_range(self, "start_distance_m", -1e5, 1e5)
         if not isinstance(self.flow, ConstantFlow | SinusoidalFlow | StepFlow | RandomFlow):
             raise TypeError(f"{owner}.flow must be a truck_env.profiles flow profile, got "
                             f"{type(self.flow).__name__}")
@@ -114,9 +132,33 @@ def coerce_dataclass(cls: type, value: Any, name: str) -> Any:
                     f"{type(value).__name__}")
 
 
+def _road_class(owner: str, road_class: Any) -> None:
+    if not isinstance(road_class, str) or road_class not in ISO8608_GD_N0_M3:
+        raise ValueError(f"{owner}: road_class = {road_class!r}; allowed: "
+                         f"{tuple(ISO8608_GD_N0_M3)}")
+
+
 def _paper_flow(max_flow_lps: float, period_s: float) -> SinusoidalFlow:
     """Fig. 5a: sinusoidal flow between 0 and the maximum (L/s, errata 13)."""
     return SinusoidalFlow(max_flow_lps=max_flow_lps, period_s=period_s)
+
+
+def _num(owner: str, name: str, value: Any, lo: float, hi: float,
+         optional: bool = False) -> float | None:
+    """A factory's numeric argument, named ``owner.name`` in errors (None if ``optional``)."""
+    if optional and value is None:
+        return None
+    return _check_range(owner, name, value, lo, hi)
+
+
+def _spray(owner: str, max_flow_lps: Any, flow_period_s: Any) -> None:
+    _num(owner, "max_flow_lps", max_flow_lps, 0.0, MAX_FLOW_LPS, optional=True)
+    _num(owner, "flow_period_s", flow_period_s, *PERIOD_RANGE_S, optional=True)
+
+
+def _common(owner: str, speed_kmh: Any, duration_s: Any) -> None:
+    _num(owner, "speed_kmh", speed_kmh, *SPEED_RANGE_KMH)
+    _num(owner, "duration_s", duration_s, *DURATION_RANGE_S)
 
 
 def _pick(value: float | None, default: float) -> float:
@@ -133,6 +175,11 @@ def paper_random(speed_kmh: float = 10.0, road_rms_m: float | None = None,
     come from ``calibration`` (:mod:`truck_env.calibration`: fitted to Table 2's passive column
     by default, ``"assumed"`` for the values before the fit: ISO class A, 120 L/s, 4 s).
     ``road_class`` (an ISO 8608 class) replaces the rms elevation."""
+    _common("paper_random", speed_kmh, duration_s)
+    _spray("paper_random", max_flow_lps, flow_period_s)
+    _num("paper_random", "road_rms_m", road_rms_m, 0.0, 0.5, optional=True)
+    if road_class is not None:
+        _road_class("paper_random", road_class)
     cal = calibration_values(calibration)
     if road_class is not None and road_rms_m is not None:
         raise ValueError(f"paper_random: give at most one of road_class = {road_class!r} and "
@@ -154,6 +201,11 @@ def paper_sine(speed_kmh: float = 10.0, amplitude_m: float | None = None,
     (roads.SineRoad). The paper gives no amplitude or wavelength; left None they and the spray
     come from ``calibration`` (the amplitude and wavelength are a stated rule, not a fit:
     ``docs/model.md`` section 10)."""
+    _common("paper_sine", speed_kmh, duration_s)
+    _spray("paper_sine", max_flow_lps, flow_period_s)
+    _num("paper_sine", "amplitude_m", amplitude_m, 0.0, 0.5, optional=True)
+    _num("paper_sine", "wavelength_m", wavelength_m, 0.1, 1e4, optional=True)
+    _num("paper_sine", "phase_rad", phase_rad, -2 * math.pi, 2 * math.pi)
     cal = calibration_values(calibration)
     kw = (("amplitude_m", _pick(amplitude_m, cal.sine_amplitude_m)),
           ("wavelength_m", _pick(wavelength_m, cal.sine_wavelength_m)),
@@ -166,6 +218,11 @@ def paper_sine(speed_kmh: float = 10.0, amplitude_m: float | None = None,
 def _bump(name: str, side: str, speed_kmh: float, height_m: float | None,
           length_m: float | None, start_m: float, max_flow_lps: float | None,
           flow_period_s: float | None, duration_s: float, calibration: str) -> Scenario:
+    _common(name, speed_kmh, duration_s)
+    _spray(name, max_flow_lps, flow_period_s)
+    _num(name, "height_m", height_m, 0.0, 0.5, optional=True)
+    _num(name, "length_m", length_m, 0.01, 20.0, optional=True)
+    _num(name, "start_m", start_m, -1e6, 1e6)
     cal = calibration_values(calibration)
     kw = (("height_m", _pick(height_m, cal.bump_height_m)),
           ("length_m", _pick(length_m, cal.bump_length_m)), ("start_m", start_m),
@@ -202,9 +259,9 @@ def iso8608(road_class: str = "C", speed_kmh: float = 10.0, max_flow_lps: float 
             calibration: str = "paper") -> Scenario:
     """ISO 8608 random road of a class A–H (roads.ISO8608Road) at a chosen speed, with the
     paper's spray (its maximum and period from ``calibration`` where left None)."""
-    if road_class not in ISO8608_GD_N0_M3:
-        raise ValueError(f"iso8608: road_class = {road_class!r}; allowed: "
-                         f"{tuple(ISO8608_GD_N0_M3)}")
+    _common("iso8608", speed_kmh, duration_s)
+    _spray("iso8608", max_flow_lps, flow_period_s)
+    _road_class("iso8608", road_class)
     cal = calibration_values(calibration)
     return Scenario("iso8608", "iso8608", (("roughness_class", road_class),), speed_kmh,
                     _paper_flow(_pick(max_flow_lps, cal.max_flow_lps),
@@ -217,7 +274,17 @@ def monitor_sweep(speed_kmh: float = 5.0, flow_lps: float = 60.0, amplitude_deg:
                   duration_s: float = 10.0) -> Scenario:
     """Boom slew sweep ±amplitude around forward while spraying, flat road: the jet's pitch
     and roll moments swing with the boom (a disturbance the paper holds fixed). 60 L/s: at
-    120 L/s the nominal pose alone puts the passive front-left strut at its stop (0.101 m)."""
+    120 L/s the nominal pose alone puts the passive front-left strut at its stop (0.101 m).
+    Angles in BoomParams' ranges (luffing [0, 90]°, elevation ±90°, azimuth ±180°), the slew
+    amplitude in [0, 180]°."""
+    owner = "monitor_sweep"
+    _common(owner, speed_kmh, duration_s)
+    _num(owner, "flow_lps", flow_lps, 0.0, MAX_FLOW_LPS)
+    _num(owner, "amplitude_deg", amplitude_deg, 0.0, 180.0)
+    _num(owner, "period_s", period_s, *PERIOD_RANGE_S)
+    _num(owner, "luffing_deg", luffing_deg, 0.0, 90.0)
+    _num(owner, "jet_elevation_deg", jet_elevation_deg, -90.0, 90.0)
+    _num(owner, "jet_azimuth_deg", jet_azimuth_deg, -180.0, 180.0)
     pose = PoseSchedule(HoldAngle(math.radians(luffing_deg)),
                         SweepAngle(0.0, math.radians(amplitude_deg), period_s),
                         HoldAngle(math.radians(jet_elevation_deg)),
@@ -230,6 +297,8 @@ def flat_jet(speed_kmh: float = 10.0, flow_lps: float = 60.0,
              duration_s: float = 10.0) -> Scenario:
     """Flat road, constant 60 L/s jet at the nominal pose: a clean case for tests (at a
     constant 120 L/s the passive truck would rest against its front-left bump stop)."""
+    _common("flat_jet", speed_kmh, duration_s)
+    _num("flat_jet", "flow_lps", flow_lps, 0.0, MAX_FLOW_LPS)
     return Scenario("flat_jet", "flat", (), speed_kmh, ConstantFlow(flow_lps), None, duration_s)
 
 
@@ -251,6 +320,9 @@ def make_scenario(scenario: str | Scenario, **kwargs: Any) -> Scenario:
         if kwargs:
             return scenario.with_changes(**kwargs)
         return scenario
+    if not isinstance(scenario, str):
+        raise TypeError(f"scenario must be a name {tuple(SCENARIOS)} or a Scenario, got "
+                        f"{scenario!r} of type {type(scenario).__name__}")
     if scenario not in SCENARIOS:
         raise ValueError(f"unknown scenario {scenario!r}; allowed: {tuple(SCENARIOS)}")
     factory = SCENARIOS[scenario]

@@ -25,11 +25,15 @@ from typing import Any
 
 import numpy as np
 
-from .params import _check_range
-from .sensors import MEAS_NAMES, N_MEAS
+from .params import _check_range, check_int
+from .sensors import MEAS_NAMES, MEAS_SCALE, N_MEAS
 
 MAX_DELAY_STEPS = 1000
 """Largest measurement delay [plant steps] (1 s at the default 1 ms step)."""
+MAX_ERROR_SCALES = 100.0
+"""A noise or bias std or a resolution may be at most this many times the channel's
+normalisation scale (``sensors.MEASUREMENTS``, e.g. 5 m for heave): errors beyond that swamp
+the signal by orders of magnitude, and the bound keeps the float32 observation finite."""
 
 PerChannel = tuple[float, ...] | None
 
@@ -52,12 +56,8 @@ def _per_channel(owner: str, name: str, value: Any) -> PerChannel:
         if len(raw) != N_MEAS:
             raise ValueError(f"{owner}.{name} has {len(raw)} entries; exactly {N_MEAS} (one "
                              "per measurement, sensors.MEAS_NAMES) or a name->value dict")
-    out = []
-    for n, v in zip(MEAS_NAMES, raw, strict=True):
-        if isinstance(v, bool) or not isinstance(v, int | float | np.integer | np.floating):
-            raise TypeError(f"{owner}.{name}[{n}] must be a real number, got {v!r}")
-        _check_range(owner, f"{name}[{n}]", float(v), 0.0, math.inf, hi_open=True)
-        out.append(float(v))
+    out = [_check_range(owner, f"{name}[{n}]", v, 0.0, MAX_ERROR_SCALES * scale)
+           for n, v, scale in zip(MEAS_NAMES, raw, MEAS_SCALE.tolist(), strict=True)]
     return tuple(out) if any(out) else None
 
 
@@ -66,7 +66,8 @@ class SensorErrors:
     """Imperfections of the measurement vector, per channel in SI units (see module doc)."""
 
     noise_std: PerChannel = None
-    """Std of white Gaussian noise per plant-step sample, or None."""
+    """Std of white Gaussian noise per plant-step sample, or None; each in
+    [0, MAX_ERROR_SCALES × the channel's scale] (as ``bias_std`` and ``quantization``)."""
     bias_std: PerChannel = None
     """Std of the constant bias drawn once per episode, or None."""
     delay_steps: int = 0
@@ -78,11 +79,8 @@ class SensorErrors:
         owner = type(self).__name__
         for name in ("noise_std", "bias_std", "quantization"):
             object.__setattr__(self, name, _per_channel(owner, name, getattr(self, name)))
-        d = self.delay_steps
-        if isinstance(d, bool) or not isinstance(d, int | np.integer):
-            raise TypeError(f"{owner}.delay_steps must be an int, got {d!r}")
-        _check_range(owner, "delay_steps", int(d), 0, MAX_DELAY_STEPS)
-        object.__setattr__(self, "delay_steps", int(d))
+        object.__setattr__(self, "delay_steps", check_int(owner, "delay_steps",
+                                                          self.delay_steps, 0, MAX_DELAY_STEPS))
 
     @property
     def ideal(self) -> bool:

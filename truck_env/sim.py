@@ -47,7 +47,7 @@ from .episodes import EpisodeSpec, scaled_params
 from .fused import N_SIG, ROAD_SAMPLINGS, Layout, OutputSpec, PlantMaps, term_aggregator
 from .lean import LEAN_MIN_ENVS, LeanCompleter
 from .observation import ObservationConfig
-from .params import N_WHEELS, TruckParams, _check_range
+from .params import N_WHEELS, TruckParams, check_int
 from .plant import N_JET, N_STATE
 from .profiles import HoldAngle
 from .refill import (
@@ -69,32 +69,16 @@ from .sim_fill import fill_many, preview, signals
 from .sim_info import info_batch, info_row
 from .sim_one import OneTruck
 from .spray import jet_lever_arms
+from .steps import (
+    MAX_CHUNK_STEPS,
+    auto_chunk_steps,
+    chunk_steps_for,
+    plant_steps_per_control,
+)
 from .termination import TERMINATIONS, TerminationLimits
 
-__all__ = ["TERMINATIONS", "TerminationLimits", "TruckSim", "plant_steps_per_control"]
-
-
-def plant_steps_per_control(control_dt_s: float, plant_dt_s: float) -> int:
-    """n = control_dt / plant_dt, which must be a whole number (else ValueError)."""
-    _check_range("env", "control_dt_s", control_dt_s, 0.0, 1.0, lo_open=True)
-    n = round(control_dt_s / plant_dt_s)
-    if n < 1 or not math.isclose(n * plant_dt_s, control_dt_s, rel_tol=1e-9, abs_tol=1e-15):
-        raise ValueError(f"control_dt_s = {control_dt_s!r} is not a whole number of plant steps "
-                         f"(plant_dt_s = {plant_dt_s!r}); allowed: k·plant_dt_s, k >= 1")
-    return n
-
-
-CHUNK_BUDGET = 200_000
-"""Truck-steps of inputs precomputed per refill with the automatic chunk size."""
-
-
-def auto_chunk_steps(n_envs: int) -> int:
-    """Chunk length [control steps]: 1000 for one truck (one refill per 10 s episode: a refill
-    costs ~0.3 ms of fixed overhead), else CHUNK_BUDGET / N within [10, 200], so that a reset
-    (which fills the rest of the chunk) stays cheap and the buffers ~120 MB at N = 4096."""
-    if n_envs == 1:  # the single env: one refill per default episode
-        return 1000
-    return max(10, min(200, CHUNK_BUDGET // n_envs))
+__all__ = ["TERMINATIONS", "TerminationLimits", "TruckSim", "auto_chunk_steps",
+           "plant_steps_per_control"]
 
 
 class TruckSim:
@@ -127,11 +111,8 @@ class TruckSim:
         self.actuator, self.limits, self.obs_config = actuator, limits, obs_config
         self.controller = controller
         self.max_episode_steps = max_episode_steps
-        if chunk_steps is None:
-            chunk_steps = auto_chunk_steps(self.n)
-        if isinstance(chunk_steps, bool) or not isinstance(chunk_steps, int) or chunk_steps < 1:
-            raise ValueError(f"chunk_steps = {chunk_steps!r} must be an int >= 1 or None")
-        self.k_chunk = chunk_steps
+        if chunk_steps is not None:
+            check_int("", "chunk_steps", chunk_steps, 1, MAX_CHUNK_STEPS)
         self.lim = actuator.force_limit_n
         self.spec = OutputSpec(self.lim, params.vehicle.stroke_limit_m, reward, limits)
         self.lagged = actuator.has_lag or lag_states  # the 24-state layout (lag per truck)
@@ -140,6 +121,8 @@ class TruckSim:
         self.s = s
         self.lay_c, self.lay_p, self.lay_r = (Layout(s, self.n_road, with_now=True),
                                               Layout(s, 1, True), Layout(s, 1))
+        self.k_chunk = chunk_steps_for(chunk_steps, self.n, self._floats_per_step(
+            single and self.n == 1, controller is not None, obs_config.n_preview))
         self.agg = term_aggregator(reward)
         self._enabled = np.array([c in limits.enabled for c in TERMINATIONS[1:]])
         self.per_truck = False
@@ -202,6 +185,17 @@ class TruckSim:
         fast = self.sensors is None and not self._ctrl_preview.size
         self.one = OneTruck(self) if single and self.n == 1 and not self.lean and fast else None
         self._last_terms: list[float] = [0.0] * (len(REWARD_TERMS) + 1)
+
+    def _floats_per_step(self, single: bool, controlled: bool, n_preview: int) -> int:
+        """Floats per truck and control step of the chunk's buffers (steps.chunk_steps_for):
+        the inputs and preview, and the single env's per-slot products (truck_env.sim_one;
+        the folded loop's columns bounded by 15 margins per plant step)."""
+        lay = self.lay_c
+        n = lay.n_in - lay.ext.start + 2 * n_preview
+        if single:
+            n += (lay.n_out + N_MEAS if not controlled
+                  else self.n_sub * lay.n_out + lay.n_out + self.s + 15 * self.n_sub)
+        return n
 
     _VIEWS = ("_obs_meas", "_obs_base", "_obs_prev")
 

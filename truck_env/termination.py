@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from .params import _check_range
+from .params import _set_range
 
 TERMINATIONS = ("", "bump_stop", "wheel_lift", "rollover")
 """info["termination"] values; index = the core's termination code (higher = more severe)."""
@@ -21,32 +21,33 @@ class TerminationLimits:
     """
 
     max_roll_deg: float = 6.0
-    """Rollover indicator by angle [deg], conservative: pure body roll reaches the bump stops
-    (±150 mm over the 1.075 m half-track) at ≈ 8°, and the small-angle linear model is already
-    stretched well before that."""
+    """Rollover indicator by angle [deg], in (0, 90], conservative: pure body roll reaches the
+    bump stops (±150 mm over the 1.075 m half-track) at ≈ 8°, and the small-angle linear model
+    is already stretched well before that."""
     max_load_transfer_ratio: float = 1.0
-    """Rollover indicator (1: one side fully unloaded)."""
+    """Rollover indicator, in (0, 1] (1: one side fully unloaded)."""
     min_tyre_force_n: float = 0.0
-    """A tyre load below this [N] means the wheel has left the road."""
+    """A tyre load below this [N] means the wheel has left the road; in [-1e6, 1e6]."""
     stroke_limit_m: float | None = None
-    """Bump-stop travel from static equilibrium [m]; None: ``vehicle.stroke_limit_m``."""
+    """Bump-stop travel from static equilibrium [m], in [1e-3, 10]; None:
+    ``vehicle.stroke_limit_m``."""
     enabled: tuple[str, ...] = TERMINATIONS[1:]
     """Causes that end an episode; ``()`` runs every episode to the time limit (e.g. to
     reproduce the paper's 10 s runs with the linear model whatever the strokes do)."""
 
     def __post_init__(self) -> None:
         owner = type(self).__name__
-        _check_range(owner, "max_roll_deg", self.max_roll_deg, 0.0, 90.0, lo_open=True)
-        _check_range(owner, "max_load_transfer_ratio", self.max_load_transfer_ratio, 0.0, 1.0,
-                     lo_open=True)
-        _check_range(owner, "min_tyre_force_n", self.min_tyre_force_n, -1e6, 1e6)
-        if isinstance(self.enabled, str):
-            raise TypeError(f"{owner}.enabled must be a tuple of cause names, got a string")
+        _set_range(self, "max_roll_deg", 0.0, 90.0, lo_open=True)
+        _set_range(self, "max_load_transfer_ratio", 0.0, 1.0, lo_open=True)
+        _set_range(self, "min_tyre_force_n", -1e6, 1e6)
+        if isinstance(self.enabled, str) or not isinstance(self.enabled, tuple | list):
+            raise TypeError(f"{owner}.enabled must be a tuple of cause names "
+                            f"{TERMINATIONS[1:]}, got {self.enabled!r}")
         enabled = tuple(self.enabled)
-        bad = sorted(set(enabled) - set(TERMINATIONS[1:]))
+        bad = [c for c in enabled if not isinstance(c, str) or c not in TERMINATIONS[1:]]
         if bad:
             raise ValueError(f"{owner}.enabled has unknown cause(s) {bad}; allowed: "
                              f"{TERMINATIONS[1:]}")
         object.__setattr__(self, "enabled", enabled)
         if self.stroke_limit_m is not None:
-            _check_range(owner, "stroke_limit_m", self.stroke_limit_m, 0.0, 10.0, lo_open=True)
+            _set_range(self, "stroke_limit_m", 1e-3, 10.0)
