@@ -9,14 +9,13 @@ truck (``reset(mask)``) and read/written as one (n_envs, n_state) array (``get_s
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 
 from truck_env.closed_fold import ZoneLinearModel
-from truck_env.params import N_WHEELS, TruckParams
+from truck_env.params import N_WHEELS, TruckParams, check_int, check_real
 from truck_env.sensors import I_POSE, N_MEAS
 
 
@@ -24,11 +23,12 @@ def check_common(params: TruckParams, dt_s: float, n_envs: int) -> None:
     """Validate the arguments every controller takes; raise naming the bad one."""
     if not isinstance(params, TruckParams):
         raise TypeError(f"params must be a TruckParams, got {type(params).__name__}")
-    if not (isinstance(dt_s, int | float | np.floating) and math.isfinite(dt_s)
-            and 0.0 < dt_s <= 0.1):
-        raise ValueError(f"dt_s = {dt_s!r} is outside the allowed range (0, 0.1] s")
-    if not isinstance(n_envs, int | np.integer) or isinstance(n_envs, bool) or n_envs < 1:
-        raise ValueError(f"n_envs = {n_envs!r} must be an integer >= 1")
+    check_real("", "dt_s", dt_s, 0.0, 0.1, lo_open=True)
+    check_int("", "n_envs", n_envs, 1, MAX_ENVS)
+
+
+MAX_ENVS = 10**7
+"""Most trucks one controller is built for (its states are (n_envs, ·) arrays)."""
 
 
 class Controller:

@@ -30,15 +30,18 @@ paper's random-road case as assumed before the calibration, Table 1 truck, 1 ms 
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from truck_env.calibration import PAPER
+from truck_env.params import check_real
 
 N_CHANNELS = 3
+FAL_DELTA_RANGE = (1e-6, 10.0)
+"""Allowed fal zone half-width δ [m, rad, m/s, rad/s] (the linear probe of
+``baselines.base.probe_linear`` moves by 1e-9, well inside the smallest zone)."""
 CHANNEL_NAMES = ("heave", "pitch", "roll")
 CHANNEL_UNITS = ("m", "rad", "rad")
 
@@ -51,37 +54,26 @@ TUNED_ADRC_BANDWIDTHS: dict[str, tuple[float, float, float]] = {
 docstring): pass as ``controller_kwargs`` / ``**gains`` to get it."""
 
 
-def _three(owner: str, name: str, value: Any, lo: float = 0.0, lo_open: bool = True,
-           hi: float = math.inf) -> tuple[float, float, float]:
-    """Validate a scalar or 3-sequence in (lo, hi]; return a 3-tuple of floats."""
-    if np.ndim(value) == 0:
+def _three(owner: str, name: str, value: Any, lo: float, hi: float
+           ) -> tuple[float, float, float]:
+    """A real number or 3 of them (heave, pitch, roll), each in [lo, hi]; a 3-tuple of
+    floats (TypeError / ValueError naming ``owner.name[channel]``)."""
+    if isinstance(value, bool | int | float | np.integer | np.floating) or value is None \
+            or isinstance(value, str | bytes | complex):
         value = (value,) * N_CHANNELS
-    try:
-        vals = tuple(float(v) for v in value)
-    except (TypeError, ValueError) as exc:
+    elif not isinstance(value, tuple | list | np.ndarray):
         raise TypeError(f"{owner}.{name} must be a number or {N_CHANNELS} numbers "
-                        f"(heave, pitch, roll), got {value!r}") from exc
+                        f"(heave, pitch, roll), got {value!r}")
+    vals = list(value)
     if len(vals) != N_CHANNELS:
         raise ValueError(f"{owner}.{name} has {len(vals)} entries; {N_CHANNELS} required "
                          "(heave, pitch, roll)")
-    for ch, v in zip(CHANNEL_NAMES, vals, strict=True):
-        ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and v <= hi
-        if not ok:
-            left = "(" if lo_open else "["
-            raise ValueError(f"{owner}.{name}[{ch}] = {v!r} is outside the allowed range "
-                             f"{left}{lo}, {hi}]")
-    return vals  # type: ignore[return-value]
+    return tuple(check_real(owner, f"{name}[{ch}]", v, lo, hi)  # type: ignore[return-value]
+                 for ch, v in zip(CHANNEL_NAMES, vals, strict=True))
 
 
-def _scalar(owner: str, name: str, value: Any, lo: float, hi: float,
-            lo_open: bool = True) -> float:
-    v = float(value)
-    ok = math.isfinite(v) and (v > lo if lo_open else v >= lo) and v <= hi
-    if not ok:
-        left = "(" if lo_open else "["
-        raise ValueError(f"{owner}.{name} = {value!r} is outside the allowed range "
-                         f"{left}{lo}, {hi}]")
-    return v
+def _scalar(owner: str, name: str, value: Any, lo: float, hi: float) -> float:
+    return check_real(owner, name, value, lo, hi)
 
 
 class _Gains:
@@ -116,16 +108,17 @@ class LinearADRCGains(_Gains):
     controller_damping: tuple[float, ...] = (1.0, 1.0, 1.0)
     """ζ_c per channel [-] (1 = critically damped closed loop of the ideal double integrator)."""
 
+    RANGES: ClassVar[dict[str, tuple[float, float]]] = {
+        "observer_bandwidth_rad_s": (0.01, 1e4), "controller_bandwidth_rad_s": (0.01, 1e4),
+        "controller_damping": (0.01, 10.0)}
+    """Allowed range per channel: bandwidths from a 100 s time constant (beyond an episode)
+    to 10⁴ rad/s (the Euler observer is unstable above ≈1.5/dt_s, checked at construction);
+    damping 0.01–10."""
+
     def __post_init__(self) -> None:
         o = type(self).__name__
-        object.__setattr__(self, "observer_bandwidth_rad_s",
-                           _three(o, "observer_bandwidth_rad_s", self.observer_bandwidth_rad_s,
-                                  hi=1e4))
-        object.__setattr__(self, "controller_bandwidth_rad_s",
-                           _three(o, "controller_bandwidth_rad_s",
-                                  self.controller_bandwidth_rad_s, hi=1e4))
-        object.__setattr__(self, "controller_damping",
-                           _three(o, "controller_damping", self.controller_damping, hi=10.0))
+        for name, (lo, hi) in self.RANGES.items():
+            object.__setattr__(self, name, _three(o, name, getattr(self, name), lo, hi))
 
     # Paper-form gains (the ones eqs 33, 35 print), derived in the fal linear zone.
     @property
@@ -178,18 +171,19 @@ class NonlinearADRCGains(LinearADRCGains):
     rate_fal_delta: tuple[float, ...] = (1e-2, 1e-2, 1e-2)
     """δ_2 of the rate fal [m/s, rad/s, rad/s]."""
 
+    EXPONENT_RANGES: ClassVar[dict[str, tuple[float, float]]] = {
+        "eso_fal_exponent": (0.01, 1.0), "position_fal_exponent": (0.01, 1.0),
+        "rate_fal_exponent": (0.01, 2.0)}
+    """Allowed fal exponents [-] (0 would make fal a sign function)."""
+
     def __post_init__(self) -> None:
         super().__post_init__()
         o = type(self).__name__
-        object.__setattr__(self, "eso_fal_exponent",
-                           _scalar(o, "eso_fal_exponent", self.eso_fal_exponent, 0.0, 1.0))
-        object.__setattr__(self, "position_fal_exponent",
-                           _scalar(o, "position_fal_exponent", self.position_fal_exponent,
-                                   0.0, 1.0))
-        object.__setattr__(self, "rate_fal_exponent",
-                           _scalar(o, "rate_fal_exponent", self.rate_fal_exponent, 0.0, 2.0))
+        for name, (lo, hi) in self.EXPONENT_RANGES.items():
+            object.__setattr__(self, name, _scalar(o, name, getattr(self, name), lo, hi))
         for name in ("eso_fal_delta", "position_fal_delta", "rate_fal_delta"):
-            object.__setattr__(self, name, _three(o, name, getattr(self, name), hi=10.0))
+            object.__setattr__(self, name, _three(o, name, getattr(self, name),
+                                                  *FAL_DELTA_RANGE))
 
     @staticmethod
     def _zone_scale(exponent: float, delta: tuple[float, ...]) -> np.ndarray:
@@ -245,10 +239,18 @@ class LQRGains(_Gains):
     """Integration holds while any desired force exceeds this [N] (the env's actuator limit;
     a very large value disables the anti-windup)."""
 
+    THREE_RANGES: ClassVar[dict[str, tuple[float, float]]] = {
+        "attitude_scale": (1e-6, 1.0), "rate_scale": (1e-5, 10.0),
+        "integral_scale": (1e-7, 1.0)}
+    """Allowed scales per channel [m or rad, /s, ·s]: 1 µm … 1 m of heave (1 µrad … 1 rad)."""
+    SCALAR_RANGES: ClassVar[dict[str, tuple[float, float]]] = {
+        "wheel_scale_m": (1e-4, 10.0), "wheel_rate_scale_m_s": (1e-3, 100.0),
+        "force_scale_n": (1.0, 1e7), "anti_windup_limit_n": (1.0, 1e12)}
+    """Allowed scalar scales [m, m/s, N, N]."""
+
     def __post_init__(self) -> None:
         o = type(self).__name__
-        for name in ("attitude_scale", "rate_scale", "integral_scale"):
-            object.__setattr__(self, name, _three(o, name, getattr(self, name), hi=1e3))
-        for name in ("wheel_scale_m", "wheel_rate_scale_m_s", "force_scale_n",
-                     "anti_windup_limit_n"):
-            object.__setattr__(self, name, _scalar(o, name, getattr(self, name), 0.0, 1e12))
+        for name, (lo, hi) in self.THREE_RANGES.items():
+            object.__setattr__(self, name, _three(o, name, getattr(self, name), lo, hi))
+        for name, (lo, hi) in self.SCALAR_RANGES.items():
+            object.__setattr__(self, name, _scalar(o, name, getattr(self, name), lo, hi))

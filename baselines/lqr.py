@@ -84,8 +84,16 @@ def lqr_gain(params: TruckParams, dt_s: float, gains: LQRGains) -> np.ndarray:
                              gains.integral_scale])
     q = np.diag(1.0 / scales**2)
     r = np.eye(N_WHEELS) / gains.force_scale_n**2
-    p = solve_discrete_are(a, b, q, r)
-    return np.linalg.solve(r + b.T @ p @ b, b.T @ p @ a)
+    try:
+        p = solve_discrete_are(a, b, q, r)
+        k = np.linalg.solve(r + b.T @ p @ b, b.T @ p @ a)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise ValueError(f"LQR design failed for the gains {gains} (the Riccati equation has "
+                         f"no usable solution: {exc}); bring the scales closer together") from exc
+    if not np.isfinite(k).all():
+        raise ValueError(f"LQR design gave a non-finite gain for {gains}; bring the scales "
+                         "closer together")
+    return k
 
 
 def jet_feedforward_map(params: TruckParams) -> np.ndarray:

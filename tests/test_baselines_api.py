@@ -91,7 +91,7 @@ def test_bad_names_and_gains_are_rejected(params: TruckParams) -> None:
         make_controller("adrc", params, DT_S, omega=3.0)
     with pytest.raises(TypeError, match="PassiveGains has no gain"):
         make_controller("passive", params, DT_S, observer_bandwidth_rad_s=10.0)
-    with pytest.raises(ValueError, match=r"observer_bandwidth_rad_s\[pitch\] = -1.0"):
+    with pytest.raises(ValueError, match=r"observer_bandwidth_rad_s\[pitch\] = -1 is outside"):
         make_controller("madrc", params, DT_S, observer_bandwidth_rad_s=(60, -1, 60))
     with pytest.raises(ValueError, match="eso_fal_exponent"):
         make_controller("adrc", params, DT_S, eso_fal_exponent=1.5)
