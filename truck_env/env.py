@@ -43,6 +43,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .actuator import n_action, per_wheel
+from .checks import as_real_array
 from .config import EnvConfig, build_config_checked, make_base_controller, parse_options
 from .episodes import sample_episode
 from .observation import observation_space
@@ -61,7 +62,7 @@ def check_action(action: Any, n_envs: int | None = None, layout: str = "wheels"
                  ) -> tuple[np.ndarray, bool]:
     """(float64 (N, 6) per-strut action, whether any entry lies outside [-1, 1]); non-finite
     values or a wrong shape (for the layout) raise ValueError."""
-    a = np.asarray(action, dtype=np.float64)
+    a = as_real_array("action", action)
     n = n_action(layout)
     want = (n,) if n_envs is None else (n_envs, n)
     if a.shape != want:
@@ -134,7 +135,7 @@ class FireTruckAttitudeEnv(gym.Env):
         sim = self.sim
         a = action
         if not isinstance(a, np.ndarray) or a.dtype.kind != "f":
-            a = np.asarray(action, dtype=np.float64)
+            a = as_real_array("action", action)
         if a.shape != self.action_space.shape:
             raise ValueError(f"action has shape {a.shape}; expected {self.action_space.shape}")
         if self._pairs:  # one entry per axle -> both struts of the axle

@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 
 from .actuator import ActuatorParams
+from .checks import MAX_FORCE_SQ, checked_forces, non_finite_forces, non_finite_state
 from .episodes import EpisodeSpec, scaled_params
 from .fused import N_SIG, ROAD_SAMPLINGS, Layout, OutputSpec, PlantMaps, term_aggregator
 from .lean import LEAN_MIN_ENVS, LeanCompleter
@@ -373,7 +374,7 @@ class TruckSim:
         self.out = out
         feat = out[:, self._sl_feat]
         np.matmul(feat * feat, self.agg, out=self.terms)
-        if out[:, self._sl_margin].max() >= 0.0:
+        if not out[:, self._sl_margin].max() < 0.0:  # a crossed limit, or NaN
             self._codes(out[:, self._sl_margin])
             self._any_code = True
         elif self._any_code:
@@ -416,10 +417,17 @@ class TruckSim:
             sig = tail[:, :N_SIG]
             if ctrl is None:
                 base = self._zero_base
-            elif self._ctrl_preview.size:
-                base = ctrl.compute(meas, self._controller_preview(j))
             else:
-                base = ctrl.compute(meas)
+                if self._ctrl_preview.size:
+                    base = ctrl.compute(meas, self._controller_preview(j))
+                else:
+                    base = ctrl.compute(meas)
+                if getattr(base, "shape", None) != self._zero_base.shape or \
+                        base.dtype.kind != "f":
+                    base = checked_forces(base, self.n)
+                # NaN and ±inf make the sum of squares non-finite: one product per plant step
+                if not np.vdot(base, base) <= MAX_FORCE_SQ:
+                    raise non_finite_forces(base, f"at plant step {j} of env step {self.t}")
             u = np.add(base, residual)
             np.minimum(u, lim, out=u)
             np.maximum(u, -lim, out=u)
@@ -464,7 +472,11 @@ class TruckSim:
         return np.matmul(inp[:, None, :], w)[:, 0, :]
 
     def _codes(self, margin: np.ndarray) -> None:
-        """Termination codes from the limit margins (called only if some margin >= 0)."""
+        """Termination codes from the limit margins (called only if some margin >= 0 or is
+        NaN: a non-finite state makes its margins non-finite, NonFiniteError)."""
+        finite = np.isfinite(margin).all(axis=1)
+        if not finite.all():
+            raise non_finite_state(np.flatnonzero(~finite), f"at env step {self.t}")
         w = N_WHEELS
         stop = (margin[:, :2 * w] > 0.0).any(axis=1)
         lift = (margin[:, 2 * w:3 * w] > 0.0).any(axis=1)

@@ -14,10 +14,12 @@ Lifetimes of :class:`OneTruck`'s attributes: layout constants (per sim), maps an
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .checks import MAX_FORCE_SQ, checked_forces, non_finite_forces, non_finite_state
 from .closed_fold import FoldedLoop, fold_closed_loop
 from .fused import N_SIG
 from .params import N_WHEELS
@@ -226,7 +228,9 @@ def step_one(sim: TruckSim, action: Any, n_clip: int) -> list[float]:
     out2 = sim.out
     # the single env's terms live in sim._last_terms (a list: a numpy row costs ~1 µs here);
     # sim.terms is the batched path's and is written at resets only
-    sim._last_terms = one.terms(v)
+    sim._last_terms = t = one.terms(v)
+    if not math.isfinite(t[-1]):  # a non-finite state reaches the reward's features
+        raise non_finite_state(_ZERO, f"at env step {sim.t}")
     one.n_clip = n_clip
     if max(v[one.sl_margin]) >= 0.0:
         sim._codes(out2[:, one.sl_margin])
@@ -328,8 +332,12 @@ def substeps_one(sim: TruckSim, a: np.ndarray) -> np.ndarray:
     xb = slice(0, s + N_WHEELS)
     last = n - 1
     for j in range(n):
-        base = compute(cur_meas if lends else cur_meas.copy())[0]
+        res = compute(cur_meas if lends else cur_meas.copy())
+        if getattr(res, "shape", None) != (1, N_WHEELS) or res.dtype.kind != "f":
+            res = checked_forces(res, 1)
+        base = res[0]
         b0, b1, b2, b3, b4, b5 = base.tolist()
+        # NaN fails every comparison: a non-finite force always takes the saturating branch
         if (lo0 <= b0 <= hi0 and lo1 <= b1 <= hi1 and lo2 <= b2 <= hi2 and lo3 <= b3 <= hi3
                 and lo4 <= b4 <= hi4 and lo5 <= b5 <= hi5):
             cur[s:s + N_WHEELS] = base
@@ -340,6 +348,8 @@ def substeps_one(sim: TruckSim, a: np.ndarray) -> np.ndarray:
             np.dot(cur[xb], w_xb_n, out=nxt)
             nxt += pre_rn[j]
         else:
+            if not (b0 * b0 + b1 * b1 + b2 * b2 + b3 * b3 + b4 * b4 + b5 * b5) <= MAX_FORCE_SQ:
+                raise non_finite_forces(base, f"at plant step {j} of env step {sim.t}")
             u = base + residual
             np.minimum(u, lim, out=u)
             np.maximum(u, -lim, out=u)

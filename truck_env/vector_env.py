@@ -40,6 +40,10 @@ from .config import build_config_checked, parse_options
 from .env import action_space, check_action, lookahead_m, make_sim
 from .episodes import sample_episode
 from .observation import observation_space
+from .params import check_int
+
+MAX_ENVS = 10**7
+"""Most sub-envs (the chunk's memory budget, truck_env.steps, usually binds first)."""
 
 
 def _with_masks(info: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
@@ -59,13 +63,9 @@ class FireTruckAttitudeVectorEnv(VectorEnv):
 
     def __init__(self, num_envs: int = 1, max_episode_steps: int | None = None,
                  blas_threads: int | None = 1, **kwargs: Any) -> None:
-        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer) or \
-                num_envs < 1:
-            raise ValueError(f"num_envs = {num_envs!r} must be an int >= 1")
-        if max_episode_steps is not None and not (isinstance(max_episode_steps, int)
-                                                  and max_episode_steps >= 1):
-            raise ValueError(f"max_episode_steps = {max_episode_steps!r} must be an int >= 1 "
-                             "or None")
+        check_int("", "num_envs", num_envs, 1, MAX_ENVS)
+        if max_episode_steps is not None:
+            check_int("", "max_episode_steps", max_episode_steps, 1, 2**62)
         self._blas = BlasThreads(blas_threads)
         self.config = build_config_checked(**kwargs)
         if self.config.render_mode == "human":
