@@ -31,15 +31,17 @@ designed on the suspension model of the literature without the boom and the spra
 through two backends written out for speed: in-place numpy on preallocated (3, n_envs)
 (channel, truck) buffers for batches (``_compute_batch``: ~30 element-wise passes and two
 small single-threaded matrix products per call), and for ``n_envs == 1`` plain Python floats
-in a step compiled per controller (:mod:`baselines.adrc_floats`; numpy on 3-element arrays
-is several times slower than plain Python). Tests check both backends against each other
-(≤ 1e-12), against :func:`adrc_step` itself, and against pinned outputs of the plain
-:func:`adrc_step` implementation they replaced (``tests/test_baselines_regression.py``).
+(:mod:`baselines.adrc_floats`, one function with the controller's constants as a tuple;
+numpy on 3-element arrays is several times slower than plain Python). Tests check both
+backends against each other (≤ 1e-12), against :func:`adrc_step` itself, and against pinned
+outputs of the plain :func:`adrc_step` implementation they replaced
+(``tests/test_baselines_regression.py``).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -50,7 +52,7 @@ from truck_env.plant import body_inertias, hinge_kinematics
 from truck_env.sensors import I_ACTUATOR, I_ATTITUDE, I_JET_FORCE, I_POSE, I_RATES, N_MEAS
 from truck_env.spray import BoomPose, jet_acceleration_gain
 
-from .adrc_floats import compile_float_step
+from .adrc_floats import float_constants, float_step
 from .base import Controller, PoseCache, matmul_rows, probe_linear
 from .fal import fal
 from .gains import LinearADRCGains, NonlinearADRCGains
@@ -138,6 +140,14 @@ def _check_observer_stable(g: LinearADRCGains, dt_s: float) -> None:
                 f"dt_s = {dt_s!r} (need roughly ω_o·dt_s < 1.5); lower it or the step")
 
 
+def _jet_gain_rows(params: TruckParams, inertias: tuple[float, float, float],
+                   pose: np.ndarray) -> np.ndarray:
+    """H (3, n_envs) C-contiguous at the poses (n_envs, 4) [rad] (a module function, not a
+    lambda, so that the controller pickles)."""
+    return np.ascontiguousarray(jet_acceleration_gain(params, BoomPose(*pose.T),
+                                                      inertias=inertias).T)
+
+
 class ADRCController(Controller):
     """Per-channel (M)ADRC with pseudo-inverse allocation; see the module docstring."""
 
@@ -169,9 +179,9 @@ class ADRCController(Controller):
         self.reset()
 
     def _init_floats(self, k: tuple) -> None:
-        """The float backend (:mod:`baselines.adrc_floats`), compiled for these gains."""
+        """The float backend (:mod:`baselines.adrc_floats`): its constants for these gains."""
         ch = [tuple(float(np.broadcast_to(c, 3)[i]) for c in k) for i in range(3)]
-        self._step = compile_float_step(self.B, self.T, ch, self.dt_s, self.jet_model)
+        self._consts = float_constants(self.B, self.T, ch, self.dt_s)
         self._out = np.zeros((1, 6))  # returned by every call (see compute)
 
     def _init_arrays(self, k: tuple) -> None:
@@ -191,8 +201,7 @@ class ADRCController(Controller):
         self._work = np.empty((5, 3, n))  # y, S_applied, d_known, two temporaries
         self._bt = np.ascontiguousarray(self.B.T)  # U (…, 6) @ Bᵀ -> S (…, 3)
         self._neg_tt = -np.ascontiguousarray(self.T.T)  # (−S) (…, 3) @ (−Tᵀ) -> U (…, 6)
-        self._h_batch = PoseCache(lambda pose: np.ascontiguousarray(jet_acceleration_gain(
-            self.params, BoomPose(*pose.T), inertias=self.inertias).T))
+        self._h_batch = PoseCache(partial(_jet_gain_rows, self.params, self.inertias))
 
     # ----------------------------------------------------------------- known jet term (eq 30)
     def _jet_gain(self, pose: np.ndarray) -> np.ndarray:
@@ -286,7 +295,7 @@ class ADRCController(Controller):
             self._check_meas(meas)
         if not self._fast:
             return self._compute_batch(meas)
-        # the float backend (:mod:`baselines.adrc_floats`): one tolist, then the compiled step
+        # the float backend (:mod:`baselines.adrc_floats`): one tolist, then the float step
         v = meas.tolist()[0]
         start = self._start_pending
         self._start_pending = False
@@ -295,9 +304,9 @@ class ADRCController(Controller):
             if pose != self._pose_key:
                 self._jet_gain_floats(pose)
             f_l, hh = v[I_JET_FORCE], self._h
-            return self._step(v, self._zf, f_l * hh[0], f_l * hh[1], f_l * hh[2], start,
-                              self._out)
-        return self._step(v, self._zf, 0.0, 0.0, 0.0, start, self._out)
+            return float_step(self._consts, v, self._zf, f_l * hh[0], f_l * hh[1],
+                              f_l * hh[2], start, self._out)
+        return float_step(self._consts, v, self._zf, 0.0, 0.0, 0.0, start, self._out)
 
     def _compute_batch(self, meas: np.ndarray) -> np.ndarray:
         """:func:`adrc_step` in place on the (3, n_envs) buffers (same operation order)."""

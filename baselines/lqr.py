@@ -26,10 +26,12 @@ z_w with q_body = 0). Integral action then only removes what the feedforward mis
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 from scipy.linalg import solve_discrete_are
 
-from truck_env.params import N_WHEELS, TruckParams
+from truck_env.params import N_WHEELS, BoomParams, TruckParams
 from truck_env.plant import (
     N_BODY,
     N_DOF,
@@ -105,6 +107,12 @@ def jet_feedforward_map(params: TruckParams) -> np.ndarray:
     return np.linalg.pinv(n)
 
 
+def _feedforward(boom: BoomParams, ff_t: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """Feedforward forces per newton of jet force (n_envs, 6) [N/N] at the poses (n_envs, 4)
+    [rad] (a module function, not a lambda, so that the controller pickles)."""
+    return jet_lever_arms(boom, BoomPose(*pose.T)) @ ff_t
+
+
 class LQRController(Controller):
     """Discrete LQR with integral action, state from the sensors; optional jet feedforward."""
 
@@ -126,9 +134,7 @@ class LQRController(Controller):
         self._cols = slice(int(used[0]), int(used[-1]) + 1)
         self._kx_used = np.ascontiguousarray(self._kx_meas[self._cols])
         self._kxi = -self.K[:, N_STATE:].T.copy()  # 3 × 6
-        ff = jet_feedforward_map(params)
-        boom = params.boom
-        self._ff = PoseCache(lambda pose: jet_lever_arms(boom, BoomPose(*pose.T)) @ ff.T)
+        self._ff = PoseCache(partial(_feedforward, params.boom, jet_feedforward_map(params).T))
         self.reset()
 
     def reset(self, mask: np.ndarray | None = None) -> None:

@@ -19,7 +19,7 @@ from conftest import tuned
 
 import baselines
 from baselines.adrc import _channel_constants, adrc_step, observer_start
-from baselines.adrc_floats import compile_float_step
+from baselines.adrc_floats import float_constants, float_step
 from baselines.base import BLAS_SERIAL_MNK, PoseCache, matmul_rows
 from baselines.fal import fal, fal_float
 from truck_env.params import BoomParams, TruckParams
@@ -157,21 +157,21 @@ def test_single_truck_path_equals_batched_path(name: str) -> None:
 
 
 def test_float_step_equals_adrc_step_for_any_matrices() -> None:
-    """The compiled float step (eqs 31, 33–35) = adrc_step/observer_start on floats, also for
-    an asymmetric B and T (the left/right pair decomposition is exact for any matrices)."""
+    """The float step (eqs 31, 33–35) = adrc_step/observer_start on floats, also for an
+    asymmetric B and T (the left/right pair decomposition is exact for any matrices)."""
     rng = np.random.default_rng(7)
     b, t = rng.normal(size=(3, 6)) * 1e-4, rng.normal(size=(6, 3)) * 1e3
-    b[1, 2] = 0.0  # an exact zero entry is dropped from the source
+    b[1, 2] = 0.0  # an exact zero entry
     g = baselines.NonlinearADRCGains(eso_fal_exponent=0.3, rate_fal_exponent=0.6)
     k = _channel_constants(g)
     ch = [tuple(float(np.broadcast_to(c, 3)[i]) for c in k) for i in range(3)]
-    step = compile_float_step(b, t, ch, DT_S, jet_model=True)
+    consts = float_constants(b, t, ch, DT_S)
     z, out = [0.0] * 9, np.zeros((1, 6))
     ref = np.zeros((3, 3))  # (z1/z2/z3, channel)
     for n in range(40):
         v = synthetic_meas(n)[2].tolist()
         d = [1e-2 * math.cos(n + c) for c in range(3)]
-        step(v, z, *d, n == 0, out)
+        float_step(consts, v, z, *d, n == 0, out)
         y, rate = np.array(v[I_ATTITUDE]), np.array(v[I_RATES])
         s_app = b @ np.array(v[I_ACTUATOR])
         if n == 0:
