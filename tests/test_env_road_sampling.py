@@ -155,12 +155,12 @@ def test_blas_limiter_restores_the_thread_count_and_validates() -> None:
     for bad in (0, -1, 1.5, True):
         with pytest.raises(ValueError, match="blas_threads"):
             BlasThreads(bad)  # type: ignore[arg-type]
-    ob = _openblas()
-    if ob is None:
+    libs = _openblas()
+    if not libs:
         pytest.skip("no OpenBLAS found in this process")
-    before = ob[1]()
+    before = [get() for _, get in libs]
     with BlasThreads(1):
-        assert ob[1]() == 1
-    assert ob[1]() == before
+        assert [get() for _, get in libs] == [1] * len(libs)  # numpy's and scipy's alike
+    assert [get() for _, get in libs] == before
     with BlasThreads(None):
-        assert ob[1]() == before
+        assert [get() for _, get in libs] == before

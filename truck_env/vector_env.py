@@ -73,7 +73,8 @@ class FireTruckAttitudeVectorEnv(VectorEnv):
                              "allowed: None, 'rgb_array'")
         self.num_envs = int(num_envs)
         self.render_mode = self.config.render_mode
-        self.sim = make_sim(self.config, self.num_envs, max_episode_steps)
+        with self._blas:  # the maps too: a product's rounding may depend on the threads
+            self.sim = make_sim(self.config, self.num_envs, max_episode_steps)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.sim.control_dt)}
         self.single_action_space = action_space(self.config.action_layout)
         self.action_space = batch_space(self.single_action_space, self.num_envs)

@@ -1,0 +1,66 @@
+"""Results do not depend on the BLAS thread count (truck_env.blas, issue 13 part 9).
+
+The same episodes run in two fresh processes, one with ``OPENBLAS_NUM_THREADS=1`` and one
+with ``=2``: the vector env (``blas_threads=1``, the default, which also covers its
+construction and scipy's OpenBLAS) must give the same observations bit for bit; the single
+env, which does not limit BLAS, within one float32 ulp.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+SCRIPT = """
+import sys
+import numpy as np
+from truck_env.env import FireTruckAttitudeEnv
+from truck_env.vector_env import FireTruckAttitudeVectorEnv
+
+out = {}
+cases = {
+    "vec_long_step": dict(num_envs=64, control_dt_s=0.1,
+                          scenario_kwargs={"duration_s": 2.0}),
+    "vec_madrc_dr": dict(num_envs=16, base_controller="madrc", randomization={},
+                         scenario_kwargs={"duration_s": 0.5}),
+}
+for name, kw in cases.items():
+    env = FireTruckAttitudeVectorEnv(**kw)
+    rng = np.random.default_rng(0)
+    obs, _ = env.reset(seed=0)
+    rows = [obs]
+    for _ in range(12):
+        obs, *_ = env.step(rng.uniform(-1, 1, env.action_space.shape))
+        rows.append(obs)
+    out[name] = np.array(rows)
+env = FireTruckAttitudeEnv(base_controller="madrc", scenario="paper_sine")
+rng = np.random.default_rng(1)
+obs, _ = env.reset(seed=0)
+rows = [obs]
+for _ in range(150):
+    obs, *_ = env.step(rng.uniform(-1, 1, 6))
+    rows.append(obs)
+out["single_madrc"] = np.array(rows)
+np.savez(sys.argv[1], **out)
+"""
+
+
+def _run(tmp_path: Path, threads: int) -> dict[str, np.ndarray]:
+    path = tmp_path / f"threads{threads}.npz"
+    env = dict(os.environ, OPENBLAS_NUM_THREADS=str(threads), OMP_NUM_THREADS=str(threads))
+    root = Path(__file__).resolve().parents[1]
+    subprocess.run([sys.executable, "-c", SCRIPT, str(path)], check=True, env=env, cwd=root,
+                   timeout=600)
+    with np.load(path) as data:
+        return {k: data[k] for k in data.files}
+
+
+def test_observations_do_not_depend_on_the_blas_thread_count(tmp_path: Path) -> None:
+    one, two = _run(tmp_path, 1), _run(tmp_path, 2)
+    for name in ("vec_long_step", "vec_madrc_dr"):
+        np.testing.assert_array_equal(one[name], two[name], err_msg=name)
+    np.testing.assert_array_max_ulp(one["single_madrc"], two["single_madrc"], maxulp=1)
