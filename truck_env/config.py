@@ -10,12 +10,15 @@ Both envs take the same keyword arguments (unknown ones raise, naming them):
                      with ``reset(mask)`` / ``compute(meas) -> forces`` (Contract 2) built for
                      the env's number of trucks; ``controller_kwargs`` go to
                      ``baselines.make_controller``
-``control_dt_s``     control step [s], default 0.01; a whole number of plant steps
-``plant_dt_s``       plant step [s], default ``params.sim.plant_dt_s`` (1 ms)
+``control_dt_s``     control step [s] in (0, 1], default 0.01; a whole number k of plant
+                     steps, 1 <= k <= ``truck_env.steps.MAX_PLANT_STEPS`` (200)
+``plant_dt_s``       plant step [s] in [1e-5, 0.01] and short enough for the wheel hop
+                     (``params.TruckParams``), default ``params.sim.plant_dt_s`` (1 ms)
 ``params``           ``TruckParams`` (default Table 1)
-``force_limit_n``    actuator saturation and action scale [N], default 25 kN
-``actuator_lag_s``   servo first-order lag [s], default 0 (none)
-``residual_scale``   residual authority with a base controller, fraction of the limit (0.2)
+``force_limit_n``    actuator saturation and action scale [N] in [100, 1e6], default 25 kN
+``actuator_lag_s``   servo first-order lag [s], 0 (default: none) or in [1e-5, 1]
+``residual_scale``   residual authority with a base controller, fraction of the limit in
+                     (0, 1] (0.2)
 ``reward_weights``   ``RewardWeights`` or dict of its fields
 ``termination``      ``TerminationLimits`` or dict of its fields
 ``sensors``          sensor errors every consumer sees (base controller, observation):
@@ -23,8 +26,10 @@ Both envs take the same keyword arguments (unknown ones raise, naming them):
                      of its fields (truck_env.sensor_errors)
 ``sensor_noise_std`` shorthand for ``sensors={"noise_std": ...}``: None, 31 stds or
                      {measurement name: std} (SI units); not together with ``sensors``
-``include_base_force``, ``preview_distances_m``, ``preview_scale_m``: observation extras
-``chunk_steps``      control steps of inputs precomputed per refill (None: automatic)
+``include_base_force`` (True or False), ``preview_distances_m`` (at most 64 in [0, 100] m),
+``preview_scale_m`` ([1e-4, 10] m): observation extras
+``chunk_steps``      control steps of inputs precomputed per refill (None: automatic), an int
+                     in [1, 1e6] whose buffers fit ``truck_env.steps.MAX_CHUNK_BYTES`` (1 GiB)
 ``road_sampling``    ``"plant"`` (default: road sampled under the wheels at every plant step)
                      or ``"control_linear"`` (opt-in, faster: sampled at the control-step
                      boundaries and linear in time in between, folded exactly into the
@@ -38,6 +43,10 @@ Both envs take the same keyword arguments (unknown ones raise, naming them):
 
 ``reset(options=...)`` keys (this episode only): ``scenario``, ``scenario_kwargs``,
 ``road_seed`` (fixes the random road instead of drawing it), ``randomization``.
+
+Numbers are real numbers (int or float; a bool, a numeric string or a complex number is
+refused), finite and in the range given here or in the field's docstring; errors name the
+keyword (or field), the value and the allowed range (:func:`truck_env.params._check_range`).
 """
 
 from __future__ import annotations

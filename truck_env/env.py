@@ -11,10 +11,12 @@ middle-left, middle-right, rear-left, rear-right), or with ``action_layout="axle
   all-zero action reproduces the baseline exactly.
 
 Actions outside [-1, 1] are clipped (documented, counted per strut in ``info["n_clipped"]``,
-so an axle-pair entry counts twice); a
-non-finite action raises ``ValueError``. The observation is described in
-:mod:`truck_env.observation`, the reward in :mod:`truck_env.reward`, the keyword arguments and
-reset options in :mod:`truck_env.config`.
+so an axle-pair entry counts twice); a non-finite action raises ``ValueError``, one that is not
+real numbers (bools, complex numbers, strings, None) ``TypeError``. A base controller's
+non-finite forces, or a non-finite state, raise :class:`truck_env.checks.NonFiniteError` (a
+``ValueError``): no step returns NaN; reset the env after one (the step was not completed).
+The observation is described in :mod:`truck_env.observation`, the reward in
+:mod:`truck_env.reward`, the keyword arguments and reset options in :mod:`truck_env.config`.
 
 Episodes last the scenario's ``duration_s`` (10 s, i.e. 1000 steps at the default 10 ms
 control step, also registered as ``max_episode_steps``) and start at rest in the static

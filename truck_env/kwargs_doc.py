@@ -2,9 +2,11 @@
 
 :data:`KWARGS` holds, per keyword of :func:`truck_env.config.build_config`, its unit, allowed
 values and meaning; the defaults are read from the function's signature, so they cannot
-drift. ``tests/test_kwargs_doc.py`` checks that every keyword is here (and nothing else) and
-that the README's table is :func:`markdown_table`'s output (``python -m
-experiments.update_readme`` writes it).
+drift. Numbers are real numbers (int or float, never a bool or a string), finite and in the
+range given; a value outside raises an error naming the keyword, the value and the range.
+``tests/test_kwargs_doc.py`` checks that every keyword is here (and nothing else) and that the
+README's table is :func:`markdown_table`'s output (``python -m experiments.update_readme``
+writes it).
 """
 
 from __future__ import annotations
@@ -25,12 +27,14 @@ KWARGS: dict[str, tuple[str, str, str]] = {
                              "compute", "the action becomes a residual on its forces"),
     "controller_kwargs": ("-", "the controller's gain fields (baselines.gains)",
                           "overrides of the base controller's gains"),
-    "control_dt_s": ("s", "(0, 1], a whole number of plant steps", "control step"),
-    "plant_dt_s": ("s", "None or (0, 1/(20 f_hop)] (5.6 ms for Table 1)", "physics step"),
+    "control_dt_s": ("s", "(0, 1], a whole number k of plant steps, 1 <= k <= 200",
+                     "control step"),
+    "plant_dt_s": ("s", "None or [1e-5, min(0.01, 1/(20 f_hop))] (5.6 ms for Table 1)",
+                   "physics step"),
     "params": ("-", "None or a TruckParams", "the truck (Table 1 by default)"),
-    "force_limit_n": ("N", "(0, 1e6]", "actuator saturation per strut and action scale"),
-    "actuator_lag_s": ("s", "[0, 1]", "first-order servo lag of every strut"),
-    "residual_scale": ("-", "(0, 10], fraction of force_limit_n",
+    "force_limit_n": ("N", "[100, 1e6]", "actuator saturation per strut and action scale"),
+    "actuator_lag_s": ("s", "0 or [1e-5, 1]", "first-order servo lag of every strut"),
+    "residual_scale": ("-", "(0, 1], fraction of force_limit_n",
                        "residual authority with a base controller"),
     "reward_weights": ("-", "None, a RewardWeights or a dict of its fields",
                        "weights and references of the reward terms"),
@@ -39,13 +43,15 @@ KWARGS: dict[str, tuple[str, str, str]] = {
     "sensors": ("SI per channel", "None, 'ideal', 'realistic', a SensorErrors or a dict",
                 "noise, per-episode bias, delay [plant steps], quantisation every consumer "
                 "reads"),
-    "sensor_noise_std": ("SI per channel", "None, 31 stds or {measurement: std} >= 0",
+    "sensor_noise_std": ("SI per channel", "None, 31 stds or {measurement: std}, each in "
+                         "[0, 100 × the channel's scale]",
                          "shorthand for sensors={'noise_std': ...}"),
-    "include_base_force": ("-", "bool", "the base controller's forces in the observation"),
-    "preview_distances_m": ("m", "distances in [0, 100]",
+    "include_base_force": ("-", "True or False (nothing else)",
+                           "the base controller's forces in the observation"),
+    "preview_distances_m": ("m", "at most 64 distances in [0, 100]",
                             "road heights ahead of the front axle in the observation"),
-    "preview_scale_m": ("m", "(0, 10]", "normalisation of the previewed heights"),
-    "chunk_steps": ("control steps", "None or an int >= 1",
+    "preview_scale_m": ("m", "[1e-4, 10]", "normalisation of the previewed heights"),
+    "chunk_steps": ("control steps", "None or an int in [1, 1e6] within a 1 GiB chunk",
                     "inputs precomputed per refill (None: automatic)"),
     "render_mode": ("-", "None, 'rgb_array', 'human'", "Gymnasium rendering"),
     "road_sampling": ("-", "'plant', 'control_linear'",
