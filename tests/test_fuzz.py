@@ -11,7 +11,8 @@ all (the tally of issue 13).
 from __future__ import annotations
 
 import pytest
-from fuzz_env import Case, cases, classify
+from fuzz_cases import Case, cases
+from fuzz_env import classify
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
