@@ -94,11 +94,19 @@ def test_residual_is_scaled_and_saturated() -> None:
     env.reset(seed=0)
     *_, info = env.step(np.array([1, -1, 0.5, 0, 1, 1]))
     np.testing.assert_allclose(info["actuator_force_n"], [12500, -12500, 6250, 0, 12500, 12500])
-    env = gym.make(ENV_ID, scenario="flat_jet", base_controller=ZeroController(),
-                   residual_scale=3.0)
+    env = gym.make(ENV_ID, scenario="flat_jet", base_controller=PushController(),
+                   residual_scale=1.0)
     env.reset(seed=0)
-    *_, info = env.step(np.ones(6))
-    np.testing.assert_allclose(info["actuator_force_n"], 25_000.0)  # saturated at the limit
+    *_, info = env.step(np.array([1, 1, 1, -1, -1, -1]))  # 20 kN ± 25 kN
+    np.testing.assert_allclose(info["actuator_force_n"],  # saturated at the limit
+                               [25_000.0] * 3 + [-5_000.0] * 3)
+
+
+class PushController(ZeroController):
+    """A constant 20 kN on every strut."""
+
+    def compute(self, meas: np.ndarray) -> np.ndarray:
+        return super().compute(meas) + 20_000.0
 
 
 def test_base_controller_is_reset_with_the_episode() -> None:
