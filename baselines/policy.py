@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from truck_env.params import TruckParams
+from truck_env.params import TruckParams, check_real
 from truck_env.sensors import MEAS_SCALE, N_MEAS
 
 from .base import Controller
@@ -26,8 +26,7 @@ class ControllerPolicy:
     def __init__(self, controller_or_name: Controller | str, params: TruckParams,
                  control_dt_s: float, force_limit_n: float, n_envs: int = 1,
                  **gains: Any) -> None:
-        if not (math.isfinite(force_limit_n) and force_limit_n > 0.0):
-            raise ValueError(f"force_limit_n = {force_limit_n!r} must be finite and > 0 N")
+        check_real("", "force_limit_n", force_limit_n, 0.0, 1e6, lo_open=True)
         if isinstance(controller_or_name, str):
             ctrl = make_controller(controller_or_name, params, control_dt_s, n_envs, **gains)
         elif isinstance(controller_or_name, Controller):

@@ -437,9 +437,10 @@ def test_folded_plant_equals_n_single_steps(params: TruckParams) -> None:
     np.testing.assert_allclose(dp.folded(1).phi, dp.Ad, rtol=0, atol=0)
 
 
-@pytest.mark.parametrize("bad", [0, -3, 2.0, "4"])
+@pytest.mark.parametrize("bad", [0, -3, 2.0, "4", True, 10**298])
 def test_folded_rejects_bad_step_count(params: TruckParams, bad: object) -> None:
-    with pytest.raises(ValueError, match="n_steps"):
+    """Not an int, or outside [1, MAX_PLANT_STEPS]: a huge count used to loop for ever."""
+    with pytest.raises((ValueError, TypeError), match="n_steps"):
         plant.discretise(params).folded(bad)  # type: ignore[arg-type]
 
 

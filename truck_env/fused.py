@@ -33,6 +33,7 @@ from .plant import (
     N_JET,
     N_STATE,
     DiscretePlant,
+    check_fold_steps,
     input_matrices,
     state_space,
     static_equilibrium,
@@ -74,6 +75,7 @@ def fold(ad: np.ndarray, bd: np.ndarray, n_steps: int) -> tuple[np.ndarray, ...]
     Returns (phi, g_u, g_w, g_r) with g_r (S, 6·n) step-major: the algebra of
     :meth:`truck_env.plant.DiscretePlant.folded`, which is fixed to the 18-state plant.
     """
+    check_fold_steps(n_steps)
     bu, br, bw = bd[:, :N_WHEELS], bd[:, N_WHEELS:2 * N_WHEELS], bd[:, 2 * N_WHEELS:]
     powers = [np.eye(ad.shape[0])]
     for _ in range(n_steps):

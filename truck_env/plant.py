@@ -30,7 +30,7 @@ from functools import cached_property
 import numpy as np
 from scipy.linalg import expm
 
-from .params import GRAVITY_M_S2, N_WHEELS, TruckParams
+from .params import GRAVITY_M_S2, N_WHEELS, TruckParams, check_int
 
 N_BODY = 3
 N_DOF = N_BODY + N_WHEELS  # 9 generalised coordinates
@@ -174,8 +174,7 @@ class DiscretePlant:
 
     def folded(self, n_steps: int) -> FoldedPlant:
         """Compose ``n_steps`` plant steps with U and w held, the road sampled every step."""
-        if not isinstance(n_steps, int | np.integer) or n_steps < 1:
-            raise ValueError(f"n_steps = {n_steps!r} must be an integer >= 1")
+        check_fold_steps(n_steps)
         bu, br, bw = (self.Bd[:, :N_WHEELS], self.Bd[:, N_WHEELS:2 * N_WHEELS],
                       self.Bd[:, 2 * N_WHEELS:])
         powers = [np.eye(self.Ad.shape[0])]
@@ -206,6 +205,14 @@ class FoldedPlant:
     def g_all(self) -> np.ndarray:
         """[g_actuator | g_jet | g_road] for one fused product."""
         return np.hstack([self.g_actuator, self.g_jet, self.g_road])
+
+
+def check_fold_steps(n_steps: int) -> None:
+    """n_steps of a fold: an int in [1, MAX_PLANT_STEPS] (the fold's cost and memory grow
+    with it; a huge count would never return)."""
+    from .steps import MAX_PLANT_STEPS  # local: steps is about the env's grid
+
+    check_int("", "n_steps", n_steps, 1, MAX_PLANT_STEPS)
 
 
 def discretise(params: TruckParams, dt_s: float | None = None, **pose: float) -> DiscretePlant:

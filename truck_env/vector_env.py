@@ -96,8 +96,16 @@ class FireTruckAttitudeVectorEnv(VectorEnv):
             self._rngs = [seeding.np_random(None)[0] for _ in range(self.num_envs)]
         if seed is None:
             return
-        seeds = ([seed + i for i in range(self.num_envs)] if isinstance(seed, int | np.integer)
-                 else list(seed))
+        if isinstance(seed, int | np.integer) and not isinstance(seed, bool):
+            seeds = [seed + i for i in range(self.num_envs)]
+        elif isinstance(seed, list | tuple):
+            seeds = list(seed)
+        else:
+            raise TypeError(f"reset(seed=...) must be an int, a list of ints/None or None, "
+                            f"got {seed!r}")
+        for s in seeds:
+            if s is not None:
+                check_int("", "seed", s, 0, 2**63 - 1)
         if len(seeds) != self.num_envs:
             raise ValueError(f"reset(seed=...) got {len(seeds)} seeds; expected "
                              f"{self.num_envs}")
