@@ -54,6 +54,10 @@ class DomainRandomization:
     elevation, jet azimuth, sprung-mass scale, noise seed, then (only where set) actuator lag,
     sensor noise scale, sensor bias scale, sensor delay — so adding them leaves the earlier
     draws, and the episodes of a seed without them, unchanged.
+
+    Each range is a (low, high) pair of real numbers with low <= high inside: speed [0, 120]
+    km/h, max flow [0, 500] L/s, luffing [0, 90]°, rotation and azimuth [-180, 180]°, jet
+    elevation [-90, 90]°, sprung-mass scale [0.5, 2], and the limits of the fields below.
     """
 
     speed_kmh: Range = (3.0, 20.0)
