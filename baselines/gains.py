@@ -72,8 +72,10 @@ def _three(owner: str, name: str, value: Any, lo: float, hi: float
                  for ch, v in zip(CHANNEL_NAMES, vals, strict=True))
 
 
-def _scalar(owner: str, name: str, value: Any, lo: float, hi: float) -> float:
-    return check_real(owner, name, value, lo, hi)
+def _scalar(owner: str, name: str, value: Any, lo: float, hi: float,
+            lo_open: bool = True) -> float:
+    """A real number in (lo, hi] (``lo_open=False``: [lo, hi]), named ``owner.name``."""
+    return check_real(owner, name, value, lo, hi, lo_open=lo_open)
 
 
 class _Gains:
@@ -180,7 +182,8 @@ class NonlinearADRCGains(LinearADRCGains):
         super().__post_init__()
         o = type(self).__name__
         for name, (lo, hi) in self.EXPONENT_RANGES.items():
-            object.__setattr__(self, name, _scalar(o, name, getattr(self, name), lo, hi))
+            object.__setattr__(self, name, _scalar(o, name, getattr(self, name), lo, hi,
+                                                   lo_open=False))
         for name in ("eso_fal_delta", "position_fal_delta", "rate_fal_delta"):
             object.__setattr__(self, name, _three(o, name, getattr(self, name),
                                                   *FAL_DELTA_RANGE))
@@ -253,4 +256,5 @@ class LQRGains(_Gains):
         for name, (lo, hi) in self.THREE_RANGES.items():
             object.__setattr__(self, name, _three(o, name, getattr(self, name), lo, hi))
         for name, (lo, hi) in self.SCALAR_RANGES.items():
-            object.__setattr__(self, name, _scalar(o, name, getattr(self, name), lo, hi))
+            object.__setattr__(self, name, _scalar(o, name, getattr(self, name), lo, hi,
+                                                   lo_open=False))

@@ -78,8 +78,14 @@ def test_every_controller_pickles_with_its_state(name: str, n_envs: int) -> None
     meas = np.zeros((n_envs, N_MEAS))
     meas[:, I_POSE] = (1.48, 0.0, 0.35, 0.78)
     meas[:, 2] = 0.01
-    ctrl.compute(meas)
+    extra: tuple = ()
+    distances = getattr(ctrl, "preview_distances_m", ())
+    if distances:  # a preview controller: speed [m/s] and the road ahead [m] (Contract 2)
+        preview = np.zeros((n_envs, 1 + 2 * len(distances)))
+        preview[:, 0] = 2.8
+        extra = (preview,)
+    ctrl.compute(meas, *extra)
     clone = pickle.loads(pickle.dumps(ctrl))
     for k in range(5):
         meas[:, 0] = 1e-3 * k
-        np.testing.assert_array_equal(ctrl.compute(meas), clone.compute(meas))
+        np.testing.assert_array_equal(ctrl.compute(meas, *extra), clone.compute(meas, *extra))
