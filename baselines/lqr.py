@@ -26,10 +26,12 @@ z_w with q_body = 0). Integral action then only removes what the feedforward mis
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 from scipy.linalg import solve_discrete_are
 
-from truck_env.params import N_WHEELS, TruckParams
+from truck_env.params import N_WHEELS, BoomParams, TruckParams
 from truck_env.plant import (
     N_BODY,
     N_DOF,
@@ -84,8 +86,16 @@ def lqr_gain(params: TruckParams, dt_s: float, gains: LQRGains) -> np.ndarray:
                              gains.integral_scale])
     q = np.diag(1.0 / scales**2)
     r = np.eye(N_WHEELS) / gains.force_scale_n**2
-    p = solve_discrete_are(a, b, q, r)
-    return np.linalg.solve(r + b.T @ p @ b, b.T @ p @ a)
+    try:
+        p = solve_discrete_are(a, b, q, r)
+        k = np.linalg.solve(r + b.T @ p @ b, b.T @ p @ a)
+    except (ValueError, np.linalg.LinAlgError) as exc:
+        raise ValueError(f"LQR design failed for the gains {gains} (the Riccati equation has "
+                         f"no usable solution: {exc}); bring the scales closer together") from exc
+    if not np.isfinite(k).all():
+        raise ValueError(f"LQR design gave a non-finite gain for {gains}; bring the scales "
+                         "closer together")
+    return k
 
 
 def jet_feedforward_map(params: TruckParams) -> np.ndarray:
@@ -95,6 +105,12 @@ def jet_feedforward_map(params: TruckParams) -> np.ndarray:
     k_bw, k_ww = k[:N_BODY, N_BODY:], k[N_BODY:, N_BODY:]
     n = -(g.T + k_bw @ np.linalg.inv(k_ww))
     return np.linalg.pinv(n)
+
+
+def _feedforward(boom: BoomParams, ff_t: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """Feedforward forces per newton of jet force (n_envs, 6) [N/N] at the poses (n_envs, 4)
+    [rad] (a module function, not a lambda, so that the controller pickles)."""
+    return jet_lever_arms(boom, BoomPose(*pose.T)) @ ff_t
 
 
 class LQRController(Controller):
@@ -118,9 +134,7 @@ class LQRController(Controller):
         self._cols = slice(int(used[0]), int(used[-1]) + 1)
         self._kx_used = np.ascontiguousarray(self._kx_meas[self._cols])
         self._kxi = -self.K[:, N_STATE:].T.copy()  # 3 × 6
-        ff = jet_feedforward_map(params)
-        boom = params.boom
-        self._ff = PoseCache(lambda pose: jet_lever_arms(boom, BoomPose(*pose.T)) @ ff.T)
+        self._ff = PoseCache(partial(_feedforward, params.boom, jet_feedforward_map(params).T))
         self.reset()
 
     def reset(self, mask: np.ndarray | None = None) -> None:

@@ -11,10 +11,12 @@ middle-left, middle-right, rear-left, rear-right), or with ``action_layout="axle
   all-zero action reproduces the baseline exactly.
 
 Actions outside [-1, 1] are clipped (documented, counted per strut in ``info["n_clipped"]``,
-so an axle-pair entry counts twice); a
-non-finite action raises ``ValueError``. The observation is described in
-:mod:`truck_env.observation`, the reward in :mod:`truck_env.reward`, the keyword arguments and
-reset options in :mod:`truck_env.config`.
+so an axle-pair entry counts twice); a non-finite action raises ``ValueError``, one that is not
+real numbers (bools, complex numbers, strings, None) ``TypeError``. A base controller's
+non-finite forces, or a non-finite state, raise :class:`truck_env.checks.NonFiniteError` (a
+``ValueError``): no step returns NaN; reset the env after one (the step was not completed).
+The observation is described in :mod:`truck_env.observation`, the reward in
+:mod:`truck_env.reward`, the keyword arguments and reset options in :mod:`truck_env.config`.
 
 Episodes last the scenario's ``duration_s`` (10 s, i.e. 1000 steps at the default 10 ms
 control step, also registered as ``max_episode_steps``) and start at rest in the static
@@ -43,6 +45,7 @@ import numpy as np
 from gymnasium import spaces
 
 from .actuator import n_action, per_wheel
+from .checks import as_real_array
 from .config import EnvConfig, build_config_checked, make_base_controller, parse_options
 from .episodes import sample_episode
 from .observation import observation_space
@@ -61,7 +64,7 @@ def check_action(action: Any, n_envs: int | None = None, layout: str = "wheels"
                  ) -> tuple[np.ndarray, bool]:
     """(float64 (N, 6) per-strut action, whether any entry lies outside [-1, 1]); non-finite
     values or a wrong shape (for the layout) raise ValueError."""
-    a = np.asarray(action, dtype=np.float64)
+    a = as_real_array("action", action)
     n = n_action(layout)
     want = (n,) if n_envs is None else (n_envs, n)
     if a.shape != want:
@@ -134,7 +137,7 @@ class FireTruckAttitudeEnv(gym.Env):
         sim = self.sim
         a = action
         if not isinstance(a, np.ndarray) or a.dtype.kind != "f":
-            a = np.asarray(action, dtype=np.float64)
+            a = as_real_array("action", action)
         if a.shape != self.action_space.shape:
             raise ValueError(f"action has shape {a.shape}; expected {self.action_space.shape}")
         if self._pairs:  # one entry per axle -> both struts of the axle
