@@ -222,6 +222,7 @@ def all_controllers(res: Results, stroke_limit_m: float) -> Table:
     """Every controller on every case: attitude, stroke, actuator force and power, and how
     many episodes crossed a physical limit (``stroke_limit_m`` [m] or a negative tyre load)."""
     rows: list[tuple[Cell, ...]] = []
+    with_oracle = "oracle_lq" in res.controllers
     for case in CASES:
         if not res.has(case, "passive"):
             continue
@@ -232,13 +233,14 @@ def all_controllers(res: Results, stroke_limit_m: float) -> Table:
             vals = [res.mean(case, c, m) for m in ALL_METRICS]
             cost = sum(res.mean(case, c, f"{q}_rms") / passive[q] for q in QUANTITIES)
             crossed = sum(limits_crossed(x, stroke_limit_m) for x in res.summaries(case, c))
-            rows.append((case, label(c), len(res.summaries(case, c)), *vals, cost,
-                         gap_closed_pct(res, case, c), crossed))
+            gap = (gap_closed_pct(res, case, c),) if with_oracle else ()
+            rows.append((case, label(c), len(res.summaries(case, c)), *vals, cost, *gap,
+                         crossed))
     cols = tuple(f"{METRIC_BY_KEY[m].label} [{METRIC_BY_KEY[m].display_unit}]"
                  for m in ALL_METRICS)
     return Table("all_controllers", "All controllers on all cases (means over seeds)",
-                 ("case", "controller", "seeds", *cols, "cost J [-]", "gap closed [%]",
-                  "limit crossed"),
+                 ("case", "controller", "seeds", *cols, "cost J [-]",
+                  *(("gap closed [%]",) if with_oracle else ()), "limit crossed"),
                  tuple(rows), notes=(
                      f"limit crossed: episodes whose stroke passed the bump stop "
                      f"(±{1e3 * stroke_limit_m:g} mm) or with a tyre load < 0; the linear "

@@ -91,8 +91,9 @@ def test_quick_run_writes_every_file(quick_run: tuple[Path, dict[str, Any]]) -> 
 
 def test_quick_run_has_every_row_and_column(quick_run: tuple[Path, dict[str, Any]]) -> None:
     _, doc = quick_run
-    agent = AGENT_KEY in [r["controller"] for r in doc["runs"]]
-    extra = 1 if agent else 0
+    ran = {r["controller"] for r in doc["runs"]}
+    agent = AGENT_KEY in ran
+    extra = sum(r in ran for r in tables.REFERENCES)  # preview-LQR, agent, oracle rows
     t = doc["tables"]
     assert len(t["table2_rms_random_road"]["rows"]) == 3 * (3 + extra)
     assert len(t["table3_p2p_sine_road"]["rows"]) == 3 * (2 + extra)
