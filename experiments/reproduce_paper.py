@@ -347,7 +347,7 @@ def results_json(res: tables.Results, tabs: Sequence[report.Table], cfg: Harness
 
 
 def reproduce(cfg: HarnessConfig, out: Path, progress: bool = True,
-              echo: bool = True) -> dict[str, Any]:
+              echo: bool = True, link_dir: Path | None = None) -> dict[str, Any]:
     """Run, write every file into ``out``, print the tables; return the JSON document."""
     res, sweeps, facts = compute(cfg, progress)
     tabs = make_tables(res, sweeps, facts)
@@ -373,24 +373,24 @@ def reproduce(cfg: HarnessConfig, out: Path, progress: bool = True,
         for name, alt in (("paper_vs_ours.png", "Every printed cell: ours against the paper"),
                           ("fig06a_random_pitch.png", "Pitch on the random road, every "
                                                       "controller")):
-            fig = Path(os.path.relpath(out / name, Path.cwd())).as_posix()
+            fig = Path(os.path.relpath((link_dir or out) / name, Path.cwd())).as_posix()
             readme += f"\n![{alt}]({fig})\n"
         facts["figures"] = [p.name for p in figs]
     facts["figures_time_s"] = time.perf_counter() - t_fig
     if cfg.robustness:
-        readme += "\n" + robustness_section(cfg, out, facts, progress, echo)
+        readme += "\n" + robustness_section(cfg, out, facts, progress, echo, link_dir)
     (out / "README_tables.md").write_text(readme)
     doc = results_json(res, tabs, cfg, facts, sweeps)
     report.write_json(doc, out / "results.json")
     if echo:
         print(f"\n{facts['agent']}. {facts['n_trucks']} episodes in "
               f"{facts['wall_time_s']:.1f} s ({cfg.jobs} jobs), figures "
-              f"{facts['figures_time_s']:.1f} s; written to {out}/")
+              f"{facts['figures_time_s']:.1f} s; written to {link_dir or out}/")
     return doc
 
 
 def robustness_section(cfg: HarnessConfig, out: Path, facts: dict[str, Any], progress: bool,
-                       echo: bool) -> str:
+                       echo: bool, link_dir: Path | None = None) -> str:
     """Run the suite on the harness' road seeds with every shipped agent (if agents are
     wanted), write its files into ``out``; its README matrix (Markdown)."""
     from . import robustness, robustness_report
@@ -411,7 +411,7 @@ def robustness_section(cfg: HarnessConfig, out: Path, facts: dict[str, Any], pro
         print("\n" + report.to_text(robustness_report.matrix(runs)))
     md = report.to_markdown(robustness_report.matrix(runs), "####")
     if cfg.figures:
-        fig = Path(os.path.relpath(out / "robustness.png", Path.cwd())).as_posix()
+        fig = Path(os.path.relpath((link_dir or out) / "robustness.png", Path.cwd())).as_posix()
         md += f"\n![Robustness heatmap: J / J_MADRC per controller and condition]({fig})\n"
     return md
 
@@ -421,7 +421,11 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                                 description="Reproduce the paper's Tables 2, 3, 5 and figures.")
     p.add_argument("--quick", action="store_true",
                    help="2 road seeds, 1 sensitivity seed, 2 points per sweep (for tests)")
-    p.add_argument("--out", type=Path, default=Path("results"), help="output folder")
+    p.add_argument("--out", type=Path, default=Path("results"),
+                   help="output folder (default results/); written whole at the end, never "
+                        "mixed with a previous run")
+    p.add_argument("--force", action="store_true",
+                   help="replace a previous run in --out (refused without it)")
     p.add_argument("--seeds", type=int, default=None,
                    help="number of random-road seeds (0..N-1); default 16, quick 2")
     p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
@@ -453,10 +457,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         changes["seeds"] = tuple(range(args.seeds))
     cfg = quick_config(**changes) if args.quick else HarnessConfig(**changes)
     from .cases import AgentLoadError
+    from .outdir import OutputError, staged_output
 
     try:
-        reproduce(cfg, args.out, progress=not args.no_progress)
-    except AgentLoadError as exc:  # an agent asked for by --agent must not be dropped
+        with staged_output(args.out, args.force) as tmp:  # checked before any work
+            reproduce(cfg, tmp, progress=not args.no_progress, link_dir=args.out)
+    except (AgentLoadError, OutputError) as exc:  # an asked-for agent must not be dropped
         raise SystemExit(f"error: {exc}") from exc
     return 0
 

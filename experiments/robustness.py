@@ -240,7 +240,10 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                         "selection) instead of the held-out ones")
     p.add_argument("--quick", action="store_true",
                    help=f"conditions {', '.join(QUICK_CONDITIONS)} on 4 roads")
-    p.add_argument("--out", type=Path, default=Path("results"), help="output folder")
+    p.add_argument("--out", type=Path, default=Path("results/robustness"),
+                   help="output folder (default results/robustness/), written whole at the end")
+    p.add_argument("--force", action="store_true",
+                   help="replace a previous run in --out (refused without it)")
     p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
                    help="worker processes (default: min(2, CPUs))")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
@@ -281,9 +284,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     agents = (list(available_pretrained()) if args.agents is None
               else [] if args.agents.strip() == "none"
               else [a.strip() for a in args.agents.split(",") if a.strip()])
+    from .outdir import OutputError, check_output, staged_output
+
+    try:
+        check_output(args.out, args.force)  # before any work
+    except OutputError as exc:
+        raise SystemExit(f"error: {exc}") from exc
     runs, facts = run_suite([CONDITIONS[n] for n in names], list(seeds), agents=agents,
                             jobs=args.jobs, progress=not args.no_progress)
-    paths = robustness_report.write(runs, facts, args.out)
+    with staged_output(args.out, args.force) as tmp:
+        paths = robustness_report.write(runs, facts, tmp)
     print(robustness_report.text(runs))
     print(f"\n{facts['n_episodes']} episodes in {facts['wall_time_s']:.1f} s ({args.jobs} "
           f"jobs); written {', '.join(p.name for p in paths)} to {args.out}/", file=sys.stderr)
