@@ -68,17 +68,23 @@ def main(argv: Sequence[str] | None = None) -> int:
     p.add_argument("--jobs", type=int, default=2, help="worker processes (default 2)")
     p.add_argument("--no-copy", action="store_true", help="score and summarise only")
     p.add_argument("--force", action="store_true", help="see agents.ship")
+    p.add_argument("--report", type=Path, default=None,
+                   help="write every run's validation-suite scores to this JSON file")
     args = p.parse_args(argv)
     missing = [str(r) for r in args.runs if not (r / "best.npz").is_file()]
     if missing:
         p.error(f"runs without an exported best model: {missing}")
     scores = suite_scores(args.runs, args.seeds, args.jobs)
+    if args.report is not None:
+        args.report.write_text(json.dumps(scores, indent=1) + "\n", encoding="utf-8")
     metas = [held_out(r) for r in args.runs]
     summary = summarise(metas)
     for s, m in zip(scores, metas, strict=True):
         h = m["held_out"]
+        worst_at = max(s["conditions"], key=lambda c: s["conditions"][c]["force_ratio"])
         print(f"{s['run']}: validation suite worst J/J_MADRC {s['worst_ratio']:.3f}, worst "
-              f"force x{s['worst_force_ratio']:.3f}, qualifies {s['qualifies']}; held-out "
+              f"force x{s['worst_force_ratio']:.3f} ({worst_at}), qualifies "
+              f"{s['qualifies']}; held-out "
               f"nominal J {100 * h['improvement_vs_madrc']:+.1f} %, force "
               f"x{h['force_rms_ratio_vs_madrc']:.3f}, bar {h['meets_bar']}")
     ok = [i for i, s in enumerate(scores) if s["qualifies"]]
