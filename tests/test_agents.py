@@ -248,14 +248,17 @@ needs_pretrained = pytest.mark.skipif(not agents.pretrained_available(),
 
 
 @needs_pretrained
-def test_shipped_agent_loads_and_beats_madrc_on_held_out_seeds() -> None:
-    """Direction of the bar on the 16 held-out seeds: mean J below MADRC's, force RMS within
-    the bar's ×1.2 (the agent is worse on some smooth seeds, so fewer seeds would not do)."""
+def test_shipped_agent_loads_and_meets_the_nominal_bar_on_held_out_seeds() -> None:
+    """The nominal bar (agents.evaluate: J at least 25 % below MADRC's, force RMS at most
+    ×1.25, bump peak-to-peak not worse) on the 16 held-out seeds."""
+    from agents.evaluate import BAR_FORCE_RATIO, BAR_IMPROVEMENT
+
     agent = agents.load_pretrained()
     assert agent.env_kwargs["base_controller"] == "madrc"
     res = compare(agent, agent.env_kwargs, HELD_OUT_ROAD_SEEDS)
-    assert res["J_agent_mean"] < res["J_madrc_mean"]
-    assert res["force_rms_ratio_vs_madrc"] <= 1.2
+    assert res["improvement_vs_madrc"] >= BAR_IMPROVEMENT
+    assert res["force_rms_ratio_vs_madrc"] <= BAR_FORCE_RATIO
+    assert res["meets_bar"]
 
 
 @needs_pretrained
