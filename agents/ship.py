@@ -83,12 +83,13 @@ def reselect(run: Path, references: dict[str, Any] | None = None,
 
 
 def summarise(metas: Sequence[dict[str, Any]]) -> dict[str, Any]:
-    """Mean, std, min and max over runs of the held-out figures; bar outcome per run."""
+    """Mean, sample std, min and max over runs of the held-out figures; bar per run."""
     out: dict[str, Any] = {"n_runs": len(metas)}
     for key in SUMMARY_KEYS:
         v = np.array([m["held_out"][key] for m in metas])
-        out[key] = {"mean": float(v.mean()), "std": float(v.std()), "min": float(v.min()),
-                    "max": float(v.max())}
+        out[key] = {"mean": float(v.mean()),
+                    "std": float(v.std(ddof=1)) if v.size > 1 else 0.0,  # sample std
+                    "min": float(v.min()), "max": float(v.max())}
     out["bump_ptp_not_worse"] = [bool(m["held_out"]["bump_ptp_not_worse"]) for m in metas]
     out["meets_bar"] = [bool(m["held_out"]["meets_bar"]) for m in metas]
     out["seeds"] = [m.get("seed") for m in metas]
