@@ -24,6 +24,10 @@ from .checkpoints import save_checkpoint  # noqa: E402
 from .evaluate import compare, score  # noqa: E402
 from .seeds import VALIDATION_ROAD_SEEDS  # noqa: E402
 
+EVAL_REPORT_KEYS = ("improvement_vs_madrc", "force_rms_ratio_vs_madrc", "J_agent_mean",
+                    "J_madrc_mean", "bump_ptp_not_worse")
+"""The validation figures handed to ``on_eval`` (besides ``step``, ``score``, ``best_score``)."""
+
 
 class TrainingCallback(BaseCallback):
     """Every ``eval_freq`` steps: the bar's figures on the validation seeds, the best model
@@ -31,13 +35,17 @@ class TrainingCallback(BaseCallback):
     A fresh run is evaluated at step 0 too (the untrained residual: exactly the baseline).
 
     ``state``: the run's state dict (``last_eval_step``, ``last_checkpoint_step``,
-    ``best_score``, ``validation_references``), saved by ``save_state`` after each event."""
+    ``best_score``, ``validation_references``), saved by ``save_state`` after each event.
+    ``on_eval``: called with each validation's figures once they are saved (a sweep's trial
+    reports them to Ray Tune)."""
 
     def __init__(self, cfg: Any, out: Path, env_kwargs: dict[str, Any], state: dict[str, Any],
-                 save_state: Callable[[], None], log: Callable[[str], None] = print) -> None:
+                 save_state: Callable[[], None], log: Callable[[str], None] = print,
+                 on_eval: Callable[[dict[str, Any]], None] | None = None) -> None:
         super().__init__()
         self.cfg, self.out, self.env_kwargs = cfg, out, env_kwargs
         self.state, self.save_state, self.log = state, save_state, log
+        self.on_eval = on_eval
         self.seeds = VALIDATION_ROAD_SEEDS[:cfg.eval_seeds]
 
     def _on_training_start(self) -> None:
@@ -94,3 +102,6 @@ class TrainingCallback(BaseCallback):
             self.state["best_score"] = s
             agent.save(self.out / "best", steps=step, validation=res, validation_score=s)
         self.save_state()
+        if self.on_eval is not None:
+            self.on_eval({"step": step, "score": s, "best_score": self.state["best_score"],
+                          **{k: res[k] for k in EVAL_REPORT_KEYS}})

@@ -163,7 +163,13 @@ def _rollout_size(model: Any) -> int | None:
     return None
 
 
-def run(args: argparse.Namespace, log: Log = _log) -> Path:
+def run(args: argparse.Namespace, log: Log = _log,
+        on_eval: Callable[[dict[str, Any]], None] | None = None,
+        command: str | None = None) -> Path:
+    """One training run into ``args.out``. ``on_eval``: called after every validation with
+    its figures (:data:`agents.callbacks.EVAL_REPORT_KEYS`, step, score, best score), e.g. by a
+    Ray Tune trial; ``command``: the command recorded in ``state.json`` (default: this
+    process's command line; a sweep's trial gives the equivalent plain command)."""
     t_start = time.perf_counter()
     log("[train] loading torch and Stable-Baselines3 ...")
     from ._deps import require_rl
@@ -201,7 +207,7 @@ def run(args: argparse.Namespace, log: Log = _log) -> Path:
     else:  # the folder appears with the first file written (state.json), after every check
         prog = ("python -m agents.train" if Path(sys.argv[0]).name == "train.py"
                 else Path(sys.argv[0]).name)
-        state = {"command": f"{prog} {shlex.join(sys.argv[1:])}", "algo": args.algo,
+        state = {"command": command or f"{prog} {shlex.join(sys.argv[1:])}", "algo": args.algo,
                  "seed": args.seed, "env_kwargs": env_kwargs, "config": cfg.to_dict(),
                  "last_eval_step": 0, "last_checkpoint_step": 0, "wall_time_s": 0.0,
                  "steps": 0}
@@ -253,7 +259,8 @@ def run(args: argparse.Namespace, log: Log = _log) -> Path:
     log(f"[train] {remaining:,} steps to go (setup {time.perf_counter() - t_start:.1f} s)")
     if remaining > 0:
         model.learn(total_timesteps=remaining,
-                    callback=TrainingCallback(cfg, out, env_kwargs, state, save_state, log),
+                    callback=TrainingCallback(cfg, out, env_kwargs, state, save_state, log,
+                                              on_eval=on_eval),
                     progress_bar=not args.no_progress, reset_num_timesteps=not args.resume,
                     tb_log_name="run")
     from .agent import ResidualAgent, snapshot_normalizer
