@@ -107,19 +107,36 @@ def _task(args: tuple[Condition, tuple[int, ...], tuple[str, ...], str | None, s
                          None if queue is None else queue.put)
 
 
+Batch = tuple[Condition, tuple[int, ...], tuple[str, ...], str | None]
+"""One call of :func:`run_condition`: condition, seeds, baselines, agent."""
+
+
+def suite_batches(conditions: Sequence[Condition], seeds: Sequence[int],
+                  controllers: Sequence[str], agents: Sequence[str]) -> list[Batch]:
+    """The suite's batches: per condition one of the baselines and one per agent."""
+    tasks = [(c, tuple(seeds), tuple(controllers), None) for c in conditions]
+    tasks += [(c, tuple(seeds), (), a) for c in conditions for a in agents]
+    # the baselines' batches cost most (one Python call per block and plant step): first
+    tasks.sort(key=lambda t: t[3] is not None)
+    return tasks
+
+
+def batch_episodes(batch: Batch) -> int:
+    """Episodes (trucks) of one batch."""
+    return len(batch[1]) * (len(batch[2]) if batch[3] is None else 1)
+
+
 def run_suite(conditions: Sequence[Condition], seeds: Sequence[int],
               controllers: Sequence[str] = SUITE_CONTROLLERS, agents: Sequence[str] = (),
               jobs: int = 2, progress: bool = True, env_id: str = ENV_ID
               ) -> tuple[list[Run], dict[str, Any]]:
     """Every (condition, baselines) and (condition, agent) batch, in ``jobs`` spawned worker
-    processes (spawned: a fork after a library has started threads can deadlock)."""
+    processes (spawned: a fork after a library has started threads can deadlock); on Ray:
+    :func:`experiments.robustness_ray.run_suite_ray`."""
     from agents.progress import Progress
 
-    tasks = [(c, tuple(seeds), tuple(controllers), None) for c in conditions]
-    tasks += [(c, tuple(seeds), (), a) for c in conditions for a in agents]
-    # the baselines' batches cost most (one Python call per block and plant step): first
-    tasks.sort(key=lambda t: t[3] is not None)
-    total = sum(len(seeds) * (len(t[2]) if t[3] is None else 1) for t in tasks)
+    tasks = suite_batches(conditions, seeds, controllers, agents)
+    total = sum(batch_episodes(t) for t in tasks)
     bar = Progress(total, "robustness", "episodes", enabled=progress)
     runs: list[Run] = []
     times: list[float] = []
@@ -244,8 +261,15 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                    help="output folder (default results/robustness/), written whole at the end")
     p.add_argument("--force", action="store_true",
                    help="replace a previous run in --out (refused without it)")
-    p.add_argument("--jobs", type=int, default=min(2, os.cpu_count() or 1),
-                   help="worker processes (default: min(2, CPUs))")
+    p.add_argument("--jobs", type=int, default=None,
+                   help="worker processes (default: min(2, CPUs)); with --ray the CPUs of the "
+                        "embedded Ray, with --address at most that many batches at once "
+                        "(default: as the cluster's CPUs allow)")
+    p.add_argument("--ray", action="store_true",
+                   help="run the batches as Ray tasks (the [sweep] extra): an embedded local "
+                        "Ray with --jobs CPUs, or the cluster of --address")
+    p.add_argument("--address", default=None,
+                   help="with --ray: an existing Ray cluster, HOST:PORT of its head")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p.parse_args(argv)
 
@@ -269,8 +293,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     from . import robustness_report
 
     args = parse_args(argv)
-    if args.seeds < 1 or args.jobs < 1:
+    if args.address is not None and not args.ray:
+        raise SystemExit("--address needs --ray (it names the Ray cluster to run on)")
+    if args.jobs is None and args.address is None:
+        args.jobs = min(2, os.cpu_count() or 1)
+    if args.seeds < 1 or (args.jobs is not None and args.jobs < 1):
         raise SystemExit(f"--seeds = {args.seeds} and --jobs = {args.jobs} must be >= 1")
+    if args.ray:
+        from agents._ray import require_ray
+
+        try:
+            require_ray("python -m experiments.robustness --ray", local=args.address is None)
+        except ImportError as exc:
+            raise SystemExit(f"error: {exc}") from exc
     from agents.seeds import HELD_OUT_ROAD_SEEDS, VALIDATION_ROAD_SEEDS
 
     names = selected(args.conditions, list(CONDITIONS), "condition(s)")
@@ -290,13 +325,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         check_output(args.out, args.force)  # before any work
     except OutputError as exc:
         raise SystemExit(f"error: {exc}") from exc
-    runs, facts = run_suite([CONDITIONS[n] for n in names], list(seeds), agents=agents,
-                            jobs=args.jobs, progress=not args.no_progress)
+    if args.ray:
+        from .robustness_ray import run_suite_ray
+
+        runs, facts = run_suite_ray([CONDITIONS[n] for n in names], list(seeds),
+                                    agents=agents, workers=args.jobs, address=args.address,
+                                    progress=not args.no_progress)
+    else:
+        runs, facts = run_suite([CONDITIONS[n] for n in names], list(seeds), agents=agents,
+                                jobs=args.jobs, progress=not args.no_progress)
     with staged_output(args.out, args.force) as tmp:
         paths = robustness_report.write(runs, facts, tmp)
     print(robustness_report.text(runs))
-    print(f"\n{facts['n_episodes']} episodes in {facts['wall_time_s']:.1f} s ({args.jobs} "
-          f"jobs); written {', '.join(p.name for p in paths)} to {args.out}/", file=sys.stderr)
+    where = " on Ray" if args.ray else ""
+    print(f"\n{facts['n_episodes']} episodes in {facts['wall_time_s']:.1f} s ({facts['jobs']} "
+          f"jobs{where}); written {', '.join(p.name for p in paths)} to {args.out}/",
+          file=sys.stderr)
     return 0
 
 
