@@ -23,6 +23,7 @@ import numpy as np
 from ._deps import require_rl
 from .files import write_atomic, write_json_atomic
 from .numpy_policy import NumpyPolicy, ObsNormalizer, read_metadata, read_normalizer, stem_of
+from .obs_filter import check_alpha, low_pass
 
 # Inference needs no schedules; rl-zoo3 passes the same overrides when it loads a model.
 _INFERENCE_OBJECTS = {"learning_rate": 0.0, "lr_schedule": lambda _: 0.0,
@@ -36,16 +37,19 @@ class ResidualAgent:
     observation or a batch and returns the action(s) in the env's action space (the residual
     when ``env_kwargs["base_controller"]`` names a baseline). Attributes: ``algo``,
     ``env_kwargs`` (dict for ``gymnasium.make``), ``metadata`` (the JSON), ``model`` (SB3),
-    ``obs_normalizer``.
+    ``obs_normalizer``, ``obs_filter_alpha`` (the low-pass of :mod:`agents.obs_filter` applied
+    to the raw observation first; its output is ``predict``'s ``state``).
     """
 
     def __init__(self, model: Any, obs_normalizer: ObsNormalizer | None, algo: str,
-                 env_kwargs: dict[str, Any], metadata: dict[str, Any] | None = None) -> None:
+                 env_kwargs: dict[str, Any], metadata: dict[str, Any] | None = None,
+                 obs_filter_alpha: float | None = None) -> None:
         self.model = model
         self.obs_normalizer = obs_normalizer
         self.algo = algo
         self.env_kwargs = dict(env_kwargs)
         self.metadata = dict(metadata or {})
+        self.obs_filter_alpha = check_alpha(obs_filter_alpha)
 
     @property
     def base_controller(self) -> Any:
@@ -59,6 +63,12 @@ class ResidualAgent:
 
     def predict(self, observation: np.ndarray, state: Any = None, episode_start: Any = None,
                 deterministic: bool = True) -> tuple[np.ndarray, Any]:
+        if self.obs_filter_alpha is not None:
+            observation = state = low_pass(observation, state, episode_start,
+                                           self.obs_filter_alpha)
+            action, _ = self.model.predict(self.normalize_obs(observation),
+                                           deterministic=deterministic)
+            return action, state
         action, state = self.model.predict(self.normalize_obs(observation), state=state,
                                            episode_start=episode_start,
                                            deterministic=deterministic)
@@ -68,8 +78,10 @@ class ResidualAgent:
         """The torch-free policy (:func:`agents.export.export_policy`)."""
         from .export import export_policy
 
-        return export_policy(self.model, self.obs_normalizer, self.algo, self.env_kwargs,
-                             self.metadata, check=check)
+        policy = export_policy(self.model, self.obs_normalizer, self.algo, self.env_kwargs,
+                               self.metadata, check=check)
+        policy.obs_filter_alpha = self.obs_filter_alpha
+        return policy
 
     def save(self, stem: str | Path, **extra_metadata: Any) -> Path:
         """Write ``<stem>.zip`` (SB3), ``<stem>.npz`` and ``<stem>.json``, each atomically
@@ -119,7 +131,8 @@ def load_agent(path: str | Path) -> ResidualAgent:
                          f"with python -m agents.export {stem} --legacy-pkl")
     normalizer = read_normalizer(stem)
     model = load_sb3_model(stem, meta["algo"])
-    return ResidualAgent(model, normalizer, meta["algo"], meta["env_kwargs"], meta)
+    return ResidualAgent(model, normalizer, meta["algo"], meta["env_kwargs"], meta,
+                         obs_filter_alpha=meta["policy"].get("obs_filter_alpha"))
 
 
 def load_checkpoint(run_dir: str | Path, steps: int | None = None) -> ResidualAgent:
@@ -143,7 +156,8 @@ def load_checkpoint(run_dir: str | Path, steps: int | None = None) -> ResidualAg
     normalizer = (ObsNormalizer(vn["obs_mean"], vn["obs_var"], vn["clip_obs"], vn["epsilon"])
                   if vn["norm_obs"] else None)
     return ResidualAgent(model, normalizer, state["algo"], state["env_kwargs"],
-                         {"checkpoint": str(ckpt.model), "steps": ckpt.steps})
+                         {"checkpoint": str(ckpt.model), "steps": ckpt.steps},
+                         obs_filter_alpha=state.get("config", {}).get("obs_filter_alpha"))
 
 
 def write_metadata(stem: str | Path, meta: dict[str, Any]) -> None:

@@ -82,7 +82,8 @@ class TrainingCallback(BaseCallback):
         step = int(self.model.num_timesteps)
         self.state["last_eval_step"] = self.state["steps"] = step
         agent = ResidualAgent(self.model, snapshot_normalizer(self.model.get_env()),
-                              self.cfg.algo, self.env_kwargs)
+                              self.cfg.algo, self.env_kwargs,
+                              obs_filter_alpha=self.cfg.obs_filter_alpha)
         res = compare(agent, self.env_kwargs, self.seeds, bump_seed=self.seeds[0],
                       references=self.state.get("validation_references"))
         self.state.setdefault("validation_references", res.pop("references"))

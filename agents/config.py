@@ -26,6 +26,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .obs_filter import check_alpha
+
 ENV_ID = "FireTruckAttitude-v0"
 CONFIG_DIR = Path(__file__).resolve().parent / "configs"
 ALGOS = ("ppo", "sac", "td3")
@@ -33,7 +35,7 @@ ALGOS = ("ppo", "sac", "td3")
 ZOO_KEYS = frozenset({"n_timesteps", "policy", "n_envs", "normalize", "env_kwargs",
                       "policy_kwargs", "noise_type", "noise_std"})
 TRAINING_KEYS = frozenset({"reward", "eval_freq", "eval_seeds", "checkpoint_freq", "vec_env",
-                           "train_env_kwargs", "train_mix", "symmetry"})
+                           "train_env_kwargs", "train_mix", "symmetry", "obs_filter_alpha"})
 """``reward``: mapping for :class:`agents.envs.AttitudeCostReward` (or null for the env's own
 reward); ``eval_freq`` / ``checkpoint_freq``: in env steps (summed over the parallel envs);
 ``eval_seeds``: how many of the validation seeds to use; ``vec_env``: ``native`` (the env's
@@ -42,7 +44,9 @@ batched twin through :class:`agents.vec.TruckVecEnv`, default), ``dummy`` or ``s
 merged over ``env_kwargs``; ``train_mix``: list of training scenarios drawn per episode (see
 :class:`agents.envs.TrainingRoadSeeds`); ``symmetry``: null (default) or ``mirror`` (PPO only:
 left-right mirror-equivariant action mean and mirror-symmetric observation statistics,
-:mod:`agents.symmetry`)."""
+:mod:`agents.symmetry`); ``obs_filter_alpha``: null (default) or (0, 1], a first-order
+low-pass on the raw observation in training and in the exported policy
+(:mod:`agents.obs_filter`)."""
 
 NORMALIZE_KEYS = frozenset({"norm_obs", "norm_reward", "clip_obs", "clip_reward", "gamma",
                             "epsilon"})
@@ -77,6 +81,7 @@ class TrainConfig:
     checkpoint_freq: int = 100_000
     vec_env: str = "native"
     symmetry: str | None = None
+    obs_filter_alpha: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The section back as YAML-ready plain values (what a run saves next to its model)."""
@@ -93,6 +98,8 @@ class TrainConfig:
             out.update(noise_type=self.noise_type, noise_std=self.noise_std)
         if self.symmetry is not None:
             out["symmetry"] = self.symmetry
+        if self.obs_filter_alpha is not None:
+            out["obs_filter_alpha"] = self.obs_filter_alpha
         out.update(self.algo_kwargs)
         return out
 
@@ -196,7 +203,8 @@ def validate_section(algo: str, section: Mapping[str, Any]) -> TrainConfig:
         eval_freq=_positive_int("eval_freq", section.get("eval_freq", 50_000)),
         eval_seeds=_positive_int("eval_seeds", section.get("eval_seeds", 6)),
         checkpoint_freq=_positive_int("checkpoint_freq", section.get("checkpoint_freq", 100_000)),
-        vec_env=vec_env, symmetry=symmetry)
+        vec_env=vec_env, symmetry=symmetry,
+        obs_filter_alpha=check_alpha(section.get("obs_filter_alpha")))
 
 
 def _symmetry(algo: str, value: Any) -> str | None:

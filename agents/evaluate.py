@@ -74,11 +74,16 @@ def rollout(policy: Any, env_kwargs: Mapping[str, Any], seeds: Sequence[int],
     obs = [env.reset(seed=int(s))[0] for env, s in zip(envs, seeds, strict=True)]
     logs: list[dict[str, list]] = [{k: [] for k in (*RECORDED, "reward")} for _ in seeds]
     alive = list(range(len(envs)))
+    state, start = None, np.ones(len(envs), dtype=bool)
     while alive:
-        actions, _ = policy.predict(np.stack([obs[i] for i in alive]), deterministic=True)
+        # the whole batch every step (finished envs hold their last observation), so that a
+        # policy's state (an observation filter, a recurrent memory) keeps one row per env
+        actions, state = policy.predict(np.stack(obs), state=state, episode_start=start,
+                                        deterministic=True)
+        start = np.zeros(len(envs), dtype=bool)
         still = []
-        for row, i in enumerate(alive):
-            obs[i], reward, terminated, truncated, info = envs[i].step(actions[row])
+        for i in alive:
+            obs[i], reward, terminated, truncated, info = envs[i].step(actions[i])
             for k in RECORDED:
                 logs[i][k].append(np.asarray(info[k], dtype=float))
             logs[i]["reward"].append(float(reward))
@@ -106,8 +111,11 @@ def _rollout_vec(policy: Any, env_kwargs: Mapping[str, Any], seeds: Sequence[int
     alive = np.ones(n, dtype=bool)
     length = np.zeros(n, dtype=int)
     terminated_any = np.zeros(n, dtype=bool)
+    state, start = None, np.ones(n, dtype=bool)
     while alive.any():
-        actions, _ = policy.predict(obs, deterministic=True)
+        actions, state = policy.predict(obs, state=state, episode_start=start,
+                                        deterministic=True)
+        start = np.zeros(n, dtype=bool)
         obs, reward, terminated, truncated, info = venv.step(actions)
         for k in RECORDED:
             logs[k].append(np.array(info[k], dtype=float))

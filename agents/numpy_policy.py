@@ -13,6 +13,8 @@ An exported agent is a stem with two files (``agents/README.md``, "Files"):
 
 The deterministic action, as Stable-Baselines3 computes it (``predict(deterministic=True)``):
 
+0. with ``obs_filter_alpha``: the raw observation low-passed (:mod:`agents.obs_filter`; the
+   filter's output is ``predict``'s ``state``, reset where ``episode_start``);
 1. ``z = clip((obs − mean) / sqrt(var + ε), ±clip_obs)`` (``VecNormalize.normalize_obs``);
 2. ``f(z)``: hidden layers ``h = act(W h + b)``, then the action mean ``W h + b``; with
    ``mirror``: ``½ (f(z) + f(M_o z)[act_perm])``, ``M_o z = sign · z[perm] + offset``
@@ -36,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from .files import read_npz, write_json_atomic, write_npz_atomic
+from .obs_filter import check_alpha, low_pass
 
 FORMAT = "firetruck-numpy-policy"
 FORMAT_VERSION = 1
@@ -43,8 +46,10 @@ ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu", "silu")
 """Hidden-layer activations (torch defaults: ELU α = 1, LeakyReLU slope 0.01)."""
 OUTPUTS = ("clip", "tanh")
 SPEC_KEYS = frozenset({"format", "version", "algo", "obs_dim", "action_dim", "n_layers",
-                       "activation", "output", "mean_clip", "normalize", "mirror"})
-"""Keys of the JSON's ``"policy"`` section; ``normalize`` is null or {clip_obs, epsilon}."""
+                       "activation", "output", "mean_clip", "normalize", "mirror",
+                       "obs_filter_alpha"})
+"""Keys of the JSON's ``"policy"`` section; ``normalize`` is null or {clip_obs, epsilon};
+``obs_filter_alpha`` (optional, null if absent) the low-pass of :mod:`agents.obs_filter`."""
 MIRROR_ARRAYS = ("mirror_obs_perm", "mirror_obs_sign", "mirror_obs_offset", "mirror_act_perm")
 SUFFIXES = (".npz", ".json", ".zip", ".pkl")
 
@@ -128,9 +133,12 @@ class NumpyPolicy:
     ``predict(observation, state=None, episode_start=None, deterministic=True)`` takes one raw
     observation (obs_dim,) or a batch (n, obs_dim) of an env built with
     ``gymnasium.make("FireTruckAttitude-v0", **policy.env_kwargs)`` and returns
-    ``(action, state)``. Attributes: ``algo``, ``env_kwargs``, ``metadata`` (the JSON agent
-    card), ``normalizer``, ``stem`` (if loaded), ``action_dtype`` (float32 as SB3 returns and
-    the action space holds; float64 keeps the full precision of the computation).
+    ``(action, state)``; ``state`` is None, or with ``obs_filter_alpha`` the filtered
+    observation, to be passed back with ``episode_start`` (SB3's recurrent-policy protocol,
+    which the harness and ``agents.evaluate`` follow). Attributes: ``algo``, ``env_kwargs``,
+    ``metadata`` (the JSON agent card), ``normalizer``, ``stem`` (if loaded),
+    ``action_dtype`` (float32 as SB3 returns and the action space holds; float64 keeps the
+    full precision of the computation), ``obs_filter_alpha``.
     """
 
     def __init__(self, weights: Sequence[np.ndarray], biases: Sequence[np.ndarray], *,
@@ -138,7 +146,8 @@ class NumpyPolicy:
                  action_high: np.ndarray, normalizer: ObsNormalizer | None = None,
                  mirror: Mapping[str, np.ndarray] | None = None, mean_clip: float | None = None,
                  algo: str = "ppo", env_kwargs: Mapping[str, Any] | None = None,
-                 metadata: Mapping[str, Any] | None = None) -> None:
+                 metadata: Mapping[str, Any] | None = None,
+                 obs_filter_alpha: float | None = None) -> None:
         self.weights = [np.array(w, dtype=np.float64) for w in weights]
         self.biases = [np.array(b, dtype=np.float64) for b in biases]
         self.activation, self.output, self.algo = activation, output, str(algo)
@@ -153,6 +162,7 @@ class NumpyPolicy:
         self.metadata = dict(metadata or {})
         self.stem: Path | None = None
         self.action_dtype: type = np.float32
+        self.obs_filter_alpha = check_alpha(obs_filter_alpha)
         self._validate()
         self._prepare()
 
@@ -249,6 +259,8 @@ class NumpyPolicy:
         if x.shape[-1:] != (self.obs_dim,) or x.ndim > 2:
             raise ValueError(f"observation of shape {x.shape}; expected ({self.obs_dim},) or "
                              f"(n, {self.obs_dim})")
+        if self.obs_filter_alpha is not None:
+            x = state = low_pass(x, state, episode_start, self.obs_filter_alpha)
         # a handful of ufunc calls, in place: at N = 1 each costs ~0.3-1 us, far more than its
         # arithmetic (np.clip, a Python wrapper, costs ~2 us: maximum + minimum instead)
         if self._mean is not None:
@@ -281,7 +293,7 @@ class NumpyPolicy:
                 "output": self.output, "mean_clip": self.mean_clip,
                 "normalize": None if n is None else {"clip_obs": n.clip_obs,
                                                      "epsilon": n.epsilon},
-                "mirror": self.mirror is not None}
+                "mirror": self.mirror is not None, "obs_filter_alpha": self.obs_filter_alpha}
 
     def arrays(self) -> dict[str, np.ndarray]:
         out: dict[str, np.ndarray] = {"action_low": self.action_low,
@@ -370,7 +382,8 @@ def load_policy(stem: str | Path) -> NumpyPolicy:
         action_low=arrays["action_low"], action_high=arrays["action_high"],
         normalizer=normalizer, mean_clip=spec["mean_clip"],
         mirror={k: arrays[k] for k in MIRROR_ARRAYS} if spec["mirror"] else None,
-        algo=spec["algo"], env_kwargs=meta.get("env_kwargs", {}), metadata=meta)
+        algo=spec["algo"], env_kwargs=meta.get("env_kwargs", {}), metadata=meta,
+        obs_filter_alpha=spec.get("obs_filter_alpha"))
     if (policy.obs_dim, policy.action_dim) != (spec["obs_dim"], spec["action_dim"]):
         raise ValueError(f"{stem}: arrays give obs_dim {policy.obs_dim}, action_dim "
                          f"{policy.action_dim}; the policy section says {spec['obs_dim']}, "

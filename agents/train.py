@@ -241,6 +241,10 @@ def run(args: argparse.Namespace, log: Log = _log,
         raw = make_vec_env([env_factory(train_kwargs, state["reward_kwargs"], mix=cfg.train_mix)
                             for _ in range(cfg.n_envs)], cfg.vec_env)
     raw.seed(args.seed)
+    if cfg.obs_filter_alpha is not None:
+        from .vec import LowPassVecEnv
+
+        raw = LowPassVecEnv(raw, cfg.obs_filter_alpha)
     if args.resume:
         venv, model = _restore(args.algo, raw, ckpts, out, state, log)
     else:
@@ -265,7 +269,8 @@ def run(args: argparse.Namespace, log: Log = _log,
                     tb_log_name="run")
     from .agent import ResidualAgent, snapshot_normalizer
 
-    ResidualAgent(model, snapshot_normalizer(venv), args.algo, env_kwargs).save(
+    ResidualAgent(model, snapshot_normalizer(venv), args.algo, env_kwargs,
+                  obs_filter_alpha=cfg.obs_filter_alpha).save(
         out / "final", steps=model.num_timesteps)
     venv.close()
     state["steps"] = int(model.num_timesteps)

@@ -28,11 +28,12 @@ import numpy as np
 
 from ._deps import require_rl
 from .envs import ATTITUDE_KEYS, FORCE_KEY, RewardShaping, _check_mix, draw_entry, make_native_vec
+from .obs_filter import low_pass
 from .seeds import draw_training_seed
 
 require_rl("agents.vec (the training VecEnv)")
 
-from stable_baselines3.common.vec_env.base_vec_env import VecEnv  # noqa: E402
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvWrapper  # noqa: E402
 
 
 class TruckVecEnv(VecEnv):
@@ -135,3 +136,31 @@ class TruckVecEnv(VecEnv):
 
     def get_images(self) -> Sequence[np.ndarray | None]:
         return [None] * self.num_envs
+
+
+class LowPassVecEnv(VecEnvWrapper):
+    """The training envs' observations through the policy's low-pass (:mod:`agents.obs_filter`,
+    config key ``obs_filter_alpha``), so that the policy learns on what it will see deployed.
+    A sub-env that ends restarts its filter on the new episode's first observation; its
+    ``terminal_observation`` is filtered as the step it ends."""
+
+    def __init__(self, venv: VecEnv, alpha: float) -> None:
+        super().__init__(venv)
+        self.alpha = float(alpha)
+        self._y: np.ndarray | None = None
+
+    def reset(self) -> np.ndarray:
+        obs = self.venv.reset()
+        self._y = low_pass(obs, None, None, self.alpha)
+        return self._y.astype(obs.dtype)
+
+    def step_wait(self):
+        obs, reward, done, infos = self.venv.step_wait()
+        prev = self._y
+        for i in np.flatnonzero(done):
+            term = infos[i].get("terminal_observation")
+            if term is not None and prev is not None:
+                infos[i]["terminal_observation"] = (
+                    prev[i] + self.alpha * (term - prev[i])).astype(term.dtype)
+        self._y = low_pass(obs, prev, done, self.alpha)
+        return self._y.astype(obs.dtype), reward, done, infos

@@ -8,6 +8,12 @@
 # bias condition is then a test of generalisation),
 # sprung mass +-10 %, boom and monitor pose, flow 0-120 L/s, speed 3-20 km/h, roads of the
 # calibrated roughness and ISO classes B-D; a quarter of the episodes exactly nominal.
+# Two choices made on the validation suite (experiments/ship_robust.py, 8 validation roads):
+# force_weight 1.0 (0.3: nominal J 0.57 x MADRC but force x1.3-2.1 under noise x3 and ISO D;
+# 2.0: force within x1.28 but nominal J only 0.74 x), and obs_filter_alpha 0.3, a first-order
+# low-pass on the policy's observation (agents/obs_filter.py; noise std x0.42, ~23 ms lag):
+# without it the static residual passes every sample's sensor noise to the struts (noise x3:
+# force x1.47-1.51 MADRC's; with it x1.06-1.09, nominal J unchanged).
 # The env the agent is evaluated in is env_kwargs (exact sensors, no lag); the training envs
 # add train_env_kwargs (realistic sensors whose scales each episode draws, and the lag states).
 FireTruckAttitude-v0:
@@ -16,6 +22,7 @@ FireTruckAttitude-v0:
   n_envs: 64
   vec_env: native
   symmetry: mirror
+  obs_filter_alpha: 0.3
   normalize: {norm_obs: true, norm_reward: true, clip_obs: 10.0}
   env_kwargs:
     scenario: paper_random
@@ -75,7 +82,7 @@ FireTruckAttitude-v0:
       scenario_kwargs: {road_class: D}
       randomization: *robust
       reward_scale: 0.015625
-  reward: {force_weight: 0.3, termination_penalty: 100.0, reference_seeds: 4, twin: true}
+  reward: {force_weight: 1.0, termination_penalty: 100.0, reference_seeds: 4, twin: true}
   eval_freq: 100000
   eval_seeds: 6
   checkpoint_freq: 100000
