@@ -27,12 +27,14 @@ def observations(policy, n: int = 1024, seed: int = 0) -> np.ndarray:
 
     env = gym.make("FireTruckAttitude-v0", **policy.env_kwargs)
     obs, _ = env.reset(seed=seed)
-    out = []
+    out, state = [], None
     while len(out) < n:
         out.append(obs)
-        obs, _, term, trunc, _ = env.step(policy.predict(obs)[0])
+        action, state = policy.predict(obs, state=state)
+        obs, _, term, trunc, _ = env.step(action)
         if term or trunc:
             obs, _ = env.reset()
+            state = None
     return np.asarray(out)
 
 
@@ -70,7 +72,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         torch.set_num_threads(1)
         sb3 = ResidualAgent(load_sb3_model(agents.registry.pretrained_stem(args.name),
                                            policy.algo), policy.normalizer, policy.algo,
-                            policy.env_kwargs)
+                            policy.env_kwargs, obs_filter_alpha=policy.obs_filter_alpha)
     except ImportError as exc:
         print(f"before (SB3) not timed: {exc}")
     print(f"predict of {args.name!r} [us per call], median of {args.repeats} runs")
@@ -78,8 +80,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     for n in BATCHES:
         x = obs[0] if n == 1 else obs[:n]
         calls = max(1, args.calls // n) if n > 1 else args.calls
-        after = per_call_us(lambda x=x: policy.predict(x), calls, args.repeats)
-        before = (per_call_us(lambda x=x: sb3.predict(x), calls, args.repeats)
+        s = x.copy()  # a step inside an episode: the observation filter's state given
+        after = per_call_us(lambda x=x, s=s: policy.predict(x, state=s), calls, args.repeats)
+        before = (per_call_us(lambda x=x, s=s: sb3.predict(x, state=s), calls, args.repeats)
                   if sb3 is not None else float("nan"))
         print(f"{n:>6} {before:>14.1f} {after:>14.1f} {before / after:>8.1f}x")
     return 0
