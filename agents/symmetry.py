@@ -1,10 +1,10 @@
 """Left-right mirror symmetry: the mirror maps and a mirror-equivariant PPO residual policy.
 
 The truck is symmetric about its x–z plane (wheel positions ``y = ±l/2``, identical wheels and
-struts, CG on the centre line, :mod:`truck_env.params`); only the boom/monitor pose and the road
-break the symmetry, and both are in the observation. Mirroring ``y → −y`` (body frame x
+struts, CG on the centre line, :mod:`truck_env.physics.params`); only the boom/monitor pose and the
+road break the symmetry, and both are in the observation. Mirroring ``y → −y`` (body frame x
 forward, y left, z up, ``docs/architecture.md``) acts on the env observation
-(:mod:`truck_env.observation`, :mod:`truck_env.sensors`) as follows:
+(:mod:`truck_env.observation`, :mod:`truck_env.physics.sensors`) as follows:
 
 * heave, pitch, their rates, vertical acceleration, jet force, flow, luffing δ and jet
   elevation α: unchanged;
@@ -15,7 +15,7 @@ forward, y left, z up, ``docs/architecture.md``) acts on the env observation
 * boom slew γ (from +x towards −y, i.e. clockwise from above): ``γ → −γ`` (the nozzle's
   ``y = −B cosδ sinγ`` flips, its ``x`` does not);
 * monitor azimuth β, measured **from the left axis +y** towards +x and added to γ (water
-  along ``(cosα sin(β+γ), cosα cos(β+γ), sinα)``, :mod:`truck_env.spray`): the water's y
+  along ``(cosα sin(β+γ), cosα cos(β+γ), sinα)``, :mod:`truck_env.physics.spray`): the water's y
   component flips and its x component does not, so ``β + γ → π − (β + γ)``, i.e.
   ``β → π − β`` (not ``−β``: β = 0 is water to the left, its mirror image β = π water to
   the right; the nominal 45° maps to 135°). In the observation (β / scale) this is
@@ -114,8 +114,8 @@ class MirrorMap:
 def observation_mirror(include_base_force: bool, n_preview: int) -> MirrorMap:
     """The mirror on the env observation (``meas / MEAS_SCALE``, then the extras)."""
     from truck_env.observation import N_MEAS
-    from truck_env.params import N_WHEELS
-    from truck_env.sensors import MEAS_NAMES, MEAS_SCALE
+    from truck_env.physics.params import N_WHEELS
+    from truck_env.physics.sensors import MEAS_NAMES, MEAS_SCALE
 
     n = N_MEAS + (N_WHEELS if include_base_force else 0) + 2 * int(n_preview)
     perm = np.arange(n)

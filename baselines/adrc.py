@@ -21,7 +21,7 @@ acceleration [m/s², rad/s²] so that the compensation factor b_i1 of eqs 33/35 
 * Allocation (errata 20): U = T S with T = Bᵀ(BBᵀ)⁻¹, B of eq 29 built from the plant's hinge
   kinematics G and body inertias: B = diag(1/m, 1/I_θ, 1/I_φ) Gᵀ.
 
-Variants: ``madrc`` feeds the known jet term F_l·H (H from :func:`truck_env.spray.
+Variants: ``madrc`` feeds the known jet term F_l·H (H from :func:`truck_env.physics.spray.
 jet_acceleration_gain` at the measured pose and the design inertias) into the ESO and the law;
 ``adrc`` does not (the jet is part of the estimated disturbance); ``conventional`` is the ADRC
 designed on the suspension model of the literature without the boom and the spray system; the
@@ -47,10 +47,10 @@ from typing import Any
 import numpy as np
 
 from truck_env.closed_fold import ZoneLinearModel
-from truck_env.params import TruckParams
-from truck_env.plant import body_inertias, hinge_kinematics
-from truck_env.sensors import I_ACTUATOR, I_ATTITUDE, I_JET_FORCE, I_POSE, I_RATES, N_MEAS
-from truck_env.spray import BoomPose, jet_acceleration_gain
+from truck_env.physics.params import TruckParams
+from truck_env.physics.plant import body_inertias, hinge_kinematics
+from truck_env.physics.sensors import I_ACTUATOR, I_ATTITUDE, I_JET_FORCE, I_POSE, I_RATES, N_MEAS
+from truck_env.physics.spray import BoomPose, jet_acceleration_gain
 
 from .adrc_floats import float_constants, float_step
 from .base import Controller, PoseCache, matmul_rows, probe_linear

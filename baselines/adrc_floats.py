@@ -17,7 +17,7 @@ import struct
 
 import numpy as np
 
-from truck_env.sensors import I_ACTUATOR, I_ATTITUDE, I_RATES
+from truck_env.physics.sensors import I_ACTUATOR, I_ATTITUDE, I_RATES
 
 _PACK6 = struct.Struct("6d").pack_into
 """Writes 6 floats into the (1, 6) output buffer in one call."""

@@ -1,7 +1,7 @@
 """The plant-rate controller interface (architecture Contract 2) and the passive controller.
 
 A controller is batched over ``n_envs`` trucks: ``compute(meas)`` takes the measurement
-matrix (n_envs, N_MEAS) of :mod:`truck_env.sensors` (SI) and returns the desired actuator
+matrix (n_envs, N_MEAS) of :mod:`truck_env.physics.sensors` (SI) and returns the desired actuator
 forces (n_envs, 6) [N]. It is called once every ``dt_s``. Internal states can be cleared per
 truck (``reset(mask)``) and read/written as one (n_envs, n_state) array (``get_state`` /
 ``set_state``), which the linearisation in :mod:`baselines.closed_loop` and the tests use.
@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 
 from truck_env.closed_fold import ZoneLinearModel
-from truck_env.params import N_WHEELS, TruckParams, check_int, check_real
-from truck_env.sensors import I_POSE, N_MEAS
+from truck_env.physics.params import N_WHEELS, TruckParams, check_int, check_real
+from truck_env.physics.sensors import I_POSE, N_MEAS
 
 
 def check_common(params: TruckParams, dt_s: float, n_envs: int) -> None:

@@ -1,7 +1,7 @@
 """Closed-loop simulation of a controller on the bare physics core, and its linearisation.
 
-Drives :func:`truck_env.plant.discretise` directly (no Gymnasium): the reference against which
-the env's base-controller path is checked, and the tool of the tests and the tune script.
+Drives :func:`truck_env.physics.plant.discretise` directly (no Gymnasium): the reference against
+which the env's base-controller path is checked, and the tool of the tests and the tune script.
 
 Timing at plant step k (plant dt): the controller, called every ``n_hold`` plant steps,
 sees ``meas_k`` = the state x_k, the vertical acceleration and the *applied* actuator force of
@@ -24,16 +24,16 @@ from typing import Any
 
 import numpy as np
 
-from truck_env.params import N_WHEELS, TruckParams
-from truck_env.plant import (
+from truck_env.physics.params import N_WHEELS, TruckParams
+from truck_env.physics.plant import (
     N_STATE,
     discretise,
     input_matrices,
     state_space,
     stiffness_matrix,
 )
-from truck_env.roads import Road, wheel_road_heights_m
-from truck_env.sensors import (
+from truck_env.physics.roads import Road, wheel_road_heights_m
+from truck_env.physics.sensors import (
     I_ACTUATOR,
     I_FLOW,
     I_JET_FORCE,
@@ -42,13 +42,13 @@ from truck_env.sensors import (
     N_MEAS,
     SensorModel,
 )
-from truck_env.spray import LPS_PER_M3S, BoomPose, jet_lever_arms
+from truck_env.physics.spray import LPS_PER_M3S, BoomPose, jet_lever_arms
 
 from .base import Controller
 from .registry import make_controller
 
 DEFAULT_FORCE_LIMIT_N = 25_000.0
-"""Actuator limit per wheel [N]; the env's default (truck_env.actuator)."""
+"""Actuator limit per wheel [N]; the env's default (truck_env.physics.actuator)."""
 
 
 @dataclass(frozen=True)
@@ -293,13 +293,13 @@ def paper_random_case(params: TruckParams, duration_s: float = 10.0, seed: int =
     """Road (T, 6) [m] and jet force (T,) [N] of the paper's random-road case (Table 2).
 
     As the env's ``paper_random`` scenario: white-noise road
-    (:class:`truck_env.roads.WhiteNoiseRoad`, ISO class A, the env's choice that reproduces
+    (:class:`truck_env.physics.roads.WhiteNoiseRoad`, ISO class A, the env's choice that reproduces
     Table 2's passive heave; the paper gives no amplitude) at 10 km/h for 10 s, sinusoidal
     flow 0–120 L/s (Fig. 5a, errata 13; period 4 s).
     """
-    from truck_env.profiles import SinusoidalFlow
-    from truck_env.roads import WhiteNoiseRoad
-    from truck_env.spray import jet_reaction_force_n
+    from truck_env.physics.profiles import SinusoidalFlow
+    from truck_env.physics.roads import WhiteNoiseRoad
+    from truck_env.physics.spray import jet_reaction_force_n
 
     dt = params.sim.plant_dt_s
     n = round(duration_s / dt)
@@ -315,14 +315,14 @@ def bump_case(params: TruckParams, duration_s: float = 10.0, side: str = "left",
               flow_lps: float = 60.0, warmup_s: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Road (T, 6) [m] and jet force (T,) [N] of the obstacle test (Table 5, Fig. 12).
 
-    As the env's ``bump_one_side``: :class:`truck_env.roads.TriangleBump` (50 mm × 0.5 m,
+    As the env's ``bump_one_side``: :class:`truck_env.physics.roads.TriangleBump` (50 mm × 0.5 m,
     an assumption) 1 m ahead under one track, driven over at 3.2 km/h while spraying a
     steady ``flow_lps``. With ``warmup_s`` > 0 the truck first stands still, spraying, for
     that long (T covers warmup_s + duration_s), so that an active suspension has levelled
     the static jet offset before the drive; metrics should then skip the warm-up.
     """
-    from truck_env.roads import TriangleBump
-    from truck_env.spray import jet_reaction_force_n
+    from truck_env.physics.roads import TriangleBump
+    from truck_env.physics.spray import jet_reaction_force_n
 
     dt = params.sim.plant_dt_s
     n = round((duration_s + warmup_s) / dt)

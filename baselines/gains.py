@@ -5,7 +5,7 @@ scalar (used for all three channels) or three numbers. The raw gains of the pape
 eq 33, β_1, β_2 of eq 35) are derived properties, so that the tuning is expressed in
 bandwidths, which is how the nominal values were chosen (``experiments/tune_baselines.py``).
 
-Nominal ADRC-family bandwidths: **fitted to the paper** (``truck_env.calibration.PAPER``,
+Nominal ADRC-family bandwidths: **fitted to the paper** (``truck_env.physics.calibration.PAPER``,
 ``python -m experiments.calibrate``): the control-law bandwidth ω_c per channel on Table 2's
 ADRC column, the observer at ω_o = 6 ω_c, shared by ADRC and MADRC as in the paper. They are
 far lower than a tuning for performance gives; the project's earlier tuning (below) is
@@ -35,8 +35,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from truck_env.calibration import PAPER
-from truck_env.params import check_real
+from truck_env.physics.calibration import PAPER
+from truck_env.physics.params import check_real
 
 N_CHANNELS = 3
 FAL_DELTA_RANGE = (1e-6, 10.0)
@@ -104,9 +104,9 @@ class LinearADRCGains(_Gains):
     """
 
     observer_bandwidth_rad_s: tuple[float, ...] = PAPER.observer_bandwidth_rad_s
-    """ω_o per channel [rad/s] (default: fitted to the paper, truck_env.calibration)."""
+    """ω_o per channel [rad/s] (default: fitted to the paper, truck_env.physics.calibration)."""
     controller_bandwidth_rad_s: tuple[float, ...] = PAPER.controller_bandwidth_rad_s
-    """ω_c per channel [rad/s] (default: fitted to the paper, truck_env.calibration)."""
+    """ω_c per channel [rad/s] (default: fitted to the paper, truck_env.physics.calibration)."""
     controller_damping: tuple[float, ...] = (1.0, 1.0, 1.0)
     """ζ_c per channel [-] (1 = critically damped closed loop of the ideal double integrator)."""
 

@@ -1,6 +1,6 @@
 """LQR with integral action on heave/pitch/roll, optionally with static jet feedforward.
 
-Designed on the physics core's linear model (:func:`truck_env.plant.state_space` at the
+Designed on the physics core's linear model (:func:`truck_env.physics.plant.state_space` at the
 nominal pose), discretised exactly at the controller's step ``dt_s``, augmented with the
 integrals of heave, pitch and roll (a constant jet moment would otherwise leave a steady
 attitude error), and solved as a discrete LQR (Bryson weights, :class:`LQRGains`).
@@ -11,7 +11,7 @@ IMU's attitude and rates the full state follows algebraically::
 
     z_w = G·[Z, θ, φ] − s,        ż_w = G·[Ż, θ̇, φ̇] − ṡ
 
-This reconstruction is exact for the sensors of :mod:`truck_env.sensors` (noise-free); with
+This reconstruction is exact for the sensors of :mod:`truck_env.physics.sensors` (noise-free); with
 noisy sensors it is the static part of an observer and a Kalman filter would replace it.
 
 Anti-windup: conditional integration, the integrators hold while a desired force exceeds the
@@ -31,8 +31,8 @@ from functools import partial
 import numpy as np
 from scipy.linalg import solve_discrete_are
 
-from truck_env.params import N_WHEELS, BoomParams, TruckParams
-from truck_env.plant import (
+from truck_env.physics.params import N_WHEELS, BoomParams, TruckParams
+from truck_env.physics.plant import (
     N_BODY,
     N_DOF,
     N_STATE,
@@ -40,7 +40,7 @@ from truck_env.plant import (
     hinge_kinematics,
     stiffness_matrix,
 )
-from truck_env.sensors import (
+from truck_env.physics.sensors import (
     I_ATTITUDE,
     I_JET_FORCE,
     I_POSE,
@@ -49,7 +49,7 @@ from truck_env.sensors import (
     I_STROKE_RATE,
     N_MEAS,
 )
-from truck_env.spray import BoomPose, jet_lever_arms
+from truck_env.physics.spray import BoomPose, jet_lever_arms
 
 from .base import Controller, PoseCache, matmul_rows
 from .gains import LQRGains

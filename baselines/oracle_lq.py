@@ -53,10 +53,10 @@ from typing import Any
 import numpy as np
 
 from truck_env.episodes import EpisodeSpec, scaled_params
-from truck_env.params import N_WHEELS, TruckParams
-from truck_env.plant import N_STATE, discretise
-from truck_env.roads import wheel_road_heights_m
-from truck_env.spray import jet_lever_arms, jet_reaction_force_n
+from truck_env.physics.params import N_WHEELS, TruckParams
+from truck_env.physics.plant import N_STATE, discretise
+from truck_env.physics.roads import wheel_road_heights_m
+from truck_env.physics.spray import jet_lever_arms, jet_reaction_force_n
 
 from .base import Controller
 from .closed_loop import static_state

@@ -1,6 +1,6 @@
 """The oracle's numerical core: finite-horizon LQ with a known disturbance and bounded forces.
 
-Plant (exact ZOH at the plant step, :func:`truck_env.plant.discretise`), steps m = 0 … T−1::
+Plant (exact ZOH at the plant step, :func:`truck_env.physics.plant.discretise`), steps m = 0 … T−1::
 
     x_{m+1} = A x_m + B u_m + d_m,      d_m = B_r z_r[m] + B_w w[m]   (known in advance)
     |u_{m,i}| ≤ ū                                                      (the strut limit)

@@ -42,9 +42,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_discrete_are
 
-from truck_env.params import N_WHEELS, TruckParams
-from truck_env.plant import N_BODY, N_STATE, discretise
-from truck_env.sensors import I_ATTITUDE, I_JET_FORCE, I_POSE
+from truck_env.physics.params import N_WHEELS, TruckParams
+from truck_env.physics.plant import N_BODY, N_STATE, discretise
+from truck_env.physics.sensors import I_ATTITUDE, I_JET_FORCE, I_POSE
 
 from .gains import LQRGains, _scalar
 from .lqr import LQRController

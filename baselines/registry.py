@@ -30,7 +30,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from truck_env.params import TruckParams
+from truck_env.physics.params import TruckParams
 
 from .adrc import ADRCController
 from .base import Controller, PassiveController, check_common

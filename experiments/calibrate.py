@@ -23,8 +23,8 @@ reported by ``python -m experiments.reproduce_paper`` on the held-out road seeds
 road uses its own calibration seeds (:data:`CALIBRATION_ROAD_SEEDS`), disjoint from the
 held-out seeds the tables report and from the agents' validation and training seeds.
 
-``--write`` stores the values in ``truck_env/data/paper_calibration.json`` (the defaults of the
-scenarios and of the ADRC-family gains); ``--out`` writes the fits' report as JSON.
+``--write`` stores the values in ``truck_env/physics/data/paper_calibration.json`` (the defaults of
+the scenarios and of the ADRC-family gains); ``--out`` writes the fits' report as JSON.
 """
 
 from __future__ import annotations
@@ -42,7 +42,7 @@ from typing import Any
 import numpy as np
 from scipy.optimize import least_squares
 
-from truck_env.calibration import DATA_FILE, PaperCalibration
+from truck_env.physics.calibration import DATA_FILE, PaperCalibration
 
 from . import paper_values
 from .batch import Slot

@@ -13,8 +13,8 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-from truck_env.calibration import PAPER
 from truck_env.episodes import DomainRandomization
+from truck_env.physics.calibration import PAPER
 
 DR_FIELDS = tuple(f for f in DomainRandomization.__dataclass_fields__)
 
@@ -59,7 +59,7 @@ def _conditions() -> tuple[Condition, ...]:
         *lag,
         Condition("noise", "noise", {"sensors": {"noise_std": "realistic"}},
                   plant_known=False,
-                  note="sensor noise at the realistic level (truck_env.sensor_errors)"),
+                  note="sensor noise at the realistic level (truck_env.physics.sensor_errors)"),
         Condition("noise_3x", "noise x3", {"sensors": {"noise_std": "realistic x3"}},
                   plant_known=False, note="three times the realistic sensor noise"),
         Condition("bias", "bias", {"sensors": {"bias_std": "realistic"}}, plant_known=False,
@@ -95,7 +95,7 @@ def _conditions() -> tuple[Condition, ...]:
 def resolve_sensors(spec: Mapping[str, Any]) -> dict[str, Any]:
     """Sensor kwargs with the names "realistic" / "realistic x3" replaced by the preset's
     per-channel values (kept as names in the condition so the tables read well)."""
-    from truck_env.sensor_errors import REALISTIC
+    from truck_env.physics.sensor_errors import REALISTIC
 
     out: dict[str, Any] = {}
     for key, value in spec.items():

@@ -10,9 +10,9 @@ import argparse
 
 import numpy as np
 
-from truck_env import plant, spray
-from truck_env.params import table1_params
-from truck_env.profiles import StepFlow
+from truck_env.physics import plant, spray
+from truck_env.physics.params import table1_params
+from truck_env.physics.profiles import StepFlow
 
 
 def main(argv: list[str] | None = None) -> None:

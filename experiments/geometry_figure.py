@@ -4,7 +4,7 @@
 side view (x–z) and top view (x–y) of the axles, the boom hinge, the boom, the nozzle and the
 direction of the water and of the reaction on the truck, at the Table 1 pose, for the default
 ``"paper"`` geometry (eqs 3–5) and the ``"rear_hinge"`` option. Everything drawn comes from
-:mod:`truck_env.spray` and the parameters, so the figure cannot disagree with the physics.
+:mod:`truck_env.physics.spray` and the parameters, so the figure cannot disagree with the physics.
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from truck_env.params import BoomParams, VehicleParams
-from truck_env.spray import (
+from truck_env.physics.params import BoomParams, VehicleParams
+from truck_env.physics.spray import (
     BoomPose,
     hinge_position_m,
     jet_lever_arms,

@@ -138,7 +138,7 @@ def run_controllers(seeds: Sequence[int], with_agent: bool
                     ) -> tuple[dict[str, list[dict[str, float]]], dict[str, str]]:
     """Summaries per seed of the baselines, preview-LQR and the agent; notes on how each ran."""
     from baselines import make_controller
-    from truck_env.params import TruckParams
+    from truck_env.physics.params import TruckParams
 
     from .batch import Slot
     from .cases import AGENT_KEY, agent_status, collect, run_slots
@@ -174,7 +174,7 @@ def sampling_check(seed: int = 0) -> dict[str, float]:
     one seed (bare closed loop): how far the env's force measure is from the one the oracle
     prices."""
     from baselines import make_controller
-    from truck_env.params import TruckParams
+    from truck_env.physics.params import TruckParams
 
     params = TruckParams()
     out = {}

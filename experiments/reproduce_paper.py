@@ -257,7 +257,7 @@ def parameters_markdown(params: dict[str, Any], heading: str = "####") -> str:
 
 def axle_marks(case: str) -> list[tuple[float, str]]:
     """(time [s], label) at which the front, middle and rear axle reach the case's obstacle."""
-    from truck_env.params import VehicleParams
+    from truck_env.physics.params import VehicleParams
     from truck_env.scenarios import make_scenario
 
     sc = make_scenario(CASES[case].scenario)

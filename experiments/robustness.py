@@ -2,13 +2,13 @@
 point (issue 10.2).
 
 ``python -m experiments.robustness [--seeds N] [--conditions a,b] [--agents a,b] [--out DIR]
-[--jobs J] [--quick] [--ray [--address HOST:PORT]]`` runs each :mod:`experiments.conditions` condition on road seeds 0…N−1
-(the held-out seeds, :data:`agents.seeds.HELD_OUT_ROAD_SEEDS`) for the baselines (a zero
-residual on each as the env's base controller, at the plant rate) and for every shipped agent
-(``agents.available_pretrained()``; its own env kwargs plus the condition's). Per controller
-and condition: J = Σ_c RMS_c / RMS_c,passive (passive on the same road in the same condition),
-force RMS, the ratio of mean J to MADRC's with a paired bootstrap 95 % interval over the roads,
-the roads won against MADRC, and the episodes that crossed a physical limit. Written as
+[--jobs J] [--quick] [--ray [--address HOST:PORT]]`` runs each :mod:`experiments.conditions`
+condition on road seeds 0…N−1 (the held-out seeds, :data:`agents.seeds.HELD_OUT_ROAD_SEEDS`) for the
+baselines (a zero residual on each as the env's base controller, at the plant rate) and for every
+shipped agent (``agents.available_pretrained()``; its own env kwargs plus the condition's). Per
+controller and condition: J = Σ_c RMS_c / RMS_c,passive (passive on the same road in the same
+condition), force RMS, the ratio of mean J to MADRC's with a paired bootstrap 95 % interval over the
+roads, the roads won against MADRC, and the episodes that crossed a physical limit. Written as
 ``robustness.{md,csv}``, ``robustness.json`` and the heatmap ``robustness.png``
 (:mod:`experiments.robustness_report`). ``--ray``: the batches as Ray tasks, same numbers
 (:mod:`experiments.robustness_ray`, ``docs/ray.md``).

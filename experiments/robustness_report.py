@@ -16,7 +16,7 @@ from .conditions import CONDITIONS, env_kwargs_of
 from .robustness import Cell, Run, cells
 
 STROKE_LIMIT_M = 0.15
-"""The env's bump-stop travel (truck_env.params.VehicleParams.stroke_limit_m) [m]."""
+"""The env's bump-stop travel (truck_env.physics.params.VehicleParams.stroke_limit_m) [m]."""
 
 
 def _label(name: str) -> str:

@@ -4,8 +4,8 @@ Each :class:`Sweep` is a list of :class:`Variant` s applied on top of the random
 (Table 2): ``scenario_kwargs`` for the env's ``paper_random`` factory, or gain overrides
 (``controller_kwargs``) for ADRC and MADRC. Sweep points are multiples of the nominal values,
 read from the calibration the scenario and the baselines' gains default to
-(:mod:`truck_env.calibration`, not restated here), so the factor-1 point of every sweep is the
-Table 2 case itself.
+(:mod:`truck_env.physics.calibration`, not restated here), so the factor-1 point of every sweep is
+the Table 2 case itself.
 """
 
 from __future__ import annotations
@@ -63,7 +63,7 @@ QUICK_FACTORS = slice(2, 4)
 
 def road_rms_mm(**scenario_kwargs: Any) -> float:
     """Rms elevation [mm] of the ``paper_random`` road the env builds with these kwargs."""
-    from truck_env.roads import make_road
+    from truck_env.physics.roads import make_road
     from truck_env.scenarios import make_scenario
 
     sc = make_scenario("paper_random", **scenario_kwargs)
@@ -73,7 +73,7 @@ def road_rms_mm(**scenario_kwargs: Any) -> float:
 
 def _nominal() -> Any:
     """The calibration the Table 2 case and the ADRC gains default to."""
-    from truck_env.calibration import PAPER
+    from truck_env.physics.calibration import PAPER
 
     return PAPER
 

@@ -16,7 +16,7 @@
   plant step (1 ms) and the env's control step (10 ms).
 * ``bench``: µs per ``compute()`` call of every controller at n_envs = 1, 64 and 4096
   (median of repeats; :func:`benchmark`).
-Use ``--params`` presets of :mod:`truck_env.params` to retune for another truck.
+Use ``--params`` presets of :mod:`truck_env.physics.params` to retune for another truck.
 """
 
 from __future__ import annotations
@@ -31,12 +31,12 @@ import numpy as np
 
 import baselines
 from baselines.closed_loop import linearise, paper_random_case, simulate
-from truck_env import params as params_mod
-from truck_env.params import TruckParams
-from truck_env.sensors import MEAS_SCALE
+from truck_env.physics import params as params_mod
+from truck_env.physics.params import TruckParams
+from truck_env.physics.sensors import MEAS_SCALE
 
 FORCE_LIMIT_N = 25_000.0
-"""Actuator limit per wheel [N] (truck_env.actuator default)."""
+"""Actuator limit per wheel [N] (truck_env.physics.actuator default)."""
 MIN_DAMPING = 0.1
 """Least closed-loop damping ratio accepted for a nominal design [-]."""
 OBSERVER_RATIO = 3.0

@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 import pytest
 
-from truck_env.params import TruckParams, table1_params
+from truck_env.physics.params import TruckParams, table1_params
 
 ADRC_FAMILY = ("adrc", "madrc", "conventional", "ladrc", "lmadrc")
 

@@ -178,7 +178,7 @@ def execute(case: Case, value: Any = _LABEL) -> bool:
     if case.kind == "params":
         from dataclasses import replace
 
-        from truck_env.params import TruckParams
+        from truck_env.physics.params import TruckParams
 
         p = TruckParams()
         part = case.path[0]

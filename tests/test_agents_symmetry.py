@@ -27,7 +27,7 @@ from agents.symmetry import (
     observation_mirror_for,
     symmetrize_normalizer,
 )
-from truck_env.sensors import MEAS_NAMES
+from truck_env.physics.sensors import MEAS_NAMES
 
 PREVIEW = (0.0, 0.25, 0.5)
 BASE_KW: dict[str, Any] = {"scenario": "paper_random", "base_controller": "madrc",
@@ -68,7 +68,7 @@ def _bump_run(side: str, rotation_deg: float, azimuth_deg: float, scenario: str 
     import gymnasium as gym
 
     import truck_env  # noqa: F401  (registers the env)
-    from truck_env.params import table1_params
+    from truck_env.physics.params import table1_params
     from truck_env.scenarios import make_scenario
 
     p = table1_params()

@@ -9,11 +9,11 @@ from conftest import tuned
 import baselines
 from baselines.adrc import allocation_matrix, design_inertias, input_matrix
 from baselines.closed_loop import paper_random_case, simulate
-from truck_env.params import TruckParams
-from truck_env.plant import body_inertias, state_space
-from truck_env.profiles import StepFlow
-from truck_env.sensors import I_ACTUATOR, I_ATTITUDE, I_JET_FORCE, I_POSE, N_MEAS
-from truck_env.spray import BoomPose, jet_acceleration_gain, jet_reaction_force_n
+from truck_env.physics.params import TruckParams
+from truck_env.physics.plant import body_inertias, state_space
+from truck_env.physics.profiles import StepFlow
+from truck_env.physics.sensors import I_ACTUATOR, I_ATTITUDE, I_JET_FORCE, I_POSE, N_MEAS
+from truck_env.physics.spray import BoomPose, jet_acceleration_gain, jet_reaction_force_n
 
 DT_S = 1e-3
 

@@ -8,8 +8,8 @@ import pytest
 import baselines
 from baselines import ControllerPolicy, make_controller
 from baselines.closed_loop import paper_random_case, simulate
-from truck_env.params import TruckParams
-from truck_env.sensors import MEAS_SCALE, N_MEAS
+from truck_env.physics.params import TruckParams
+from truck_env.physics.sensors import MEAS_SCALE, N_MEAS
 
 DT_S = 1e-3
 MEASUREMENT_ONLY = tuple(n for n in baselines.CONTROLLERS

@@ -8,9 +8,9 @@ from conftest import tuned
 
 import baselines
 from baselines.closed_loop import bump_case, linearise, paper_random_case, simulate
-from truck_env.params import TruckParams
-from truck_env.plant import discretise, input_matrices, state_space, stiffness_matrix
-from truck_env.spray import BoomPose, jet_lever_arms, jet_reaction_force_n
+from truck_env.physics.params import TruckParams
+from truck_env.physics.plant import discretise, input_matrices, state_space, stiffness_matrix
+from truck_env.physics.spray import BoomPose, jet_lever_arms, jet_reaction_force_n
 
 DT_S = 1e-3
 MEASUREMENT_ONLY = tuple(n for n in baselines.CONTROLLERS

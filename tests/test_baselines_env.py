@@ -14,8 +14,8 @@ import pytest
 import baselines
 import truck_env  # noqa: F401  (registers FireTruckAttitude-v0)
 from baselines.closed_loop import road_under_wheels, simulate
-from truck_env.params import TruckParams
-from truck_env.spray import BoomPose, jet_reaction_force_n
+from truck_env.physics.params import TruckParams
+from truck_env.physics.spray import BoomPose, jet_reaction_force_n
 
 LIMIT_N = 25_000.0
 PARITY = ("passive", "adrc", "madrc", "ladrc", "lqr_ff")

@@ -22,8 +22,8 @@ from baselines.adrc import _channel_constants, adrc_step, observer_start
 from baselines.adrc_floats import float_constants, float_step
 from baselines.base import BLAS_SERIAL_MNK, PoseCache, matmul_rows
 from baselines.fal import fal, fal_float
-from truck_env.params import BoomParams, TruckParams
-from truck_env.sensors import (
+from truck_env.physics.params import BoomParams, TruckParams
+from truck_env.physics.sensors import (
     I_ACTUATOR,
     I_ATTITUDE,
     I_FLOW,

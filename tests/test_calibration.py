@@ -9,7 +9,7 @@ import pytest
 
 import baselines
 from experiments import calibrate
-from truck_env.calibration import (
+from truck_env.physics.calibration import (
     ASSUMED_V0,
     DATA_FILE,
     PAPER,

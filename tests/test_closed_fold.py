@@ -14,8 +14,8 @@ import pytest
 import baselines
 import truck_env  # noqa: F401  (registers the env)
 from truck_env import sim_one
-from truck_env.params import TruckParams
-from truck_env.sensors import I_POSE, N_MEAS
+from truck_env.physics.params import TruckParams
+from truck_env.physics.sensors import I_POSE, N_MEAS
 
 FOLDABLE = ("passive", "adrc", "madrc", "conventional", "ladrc", "lmadrc")
 

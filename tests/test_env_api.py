@@ -13,7 +13,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from test_env_support import ProportionalController
 
-from truck_env.params import TruckParams, VehicleParams
+from truck_env.physics.params import TruckParams, VehicleParams
 from truck_env.reward import REWARD_TERMS
 from truck_env.scenarios import SCENARIOS
 

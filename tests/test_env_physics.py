@@ -11,11 +11,11 @@ import pytest
 from test_env_support import ProportionalController, ZeroController, reference_rollout
 
 from truck_env.fused import fold
-from truck_env.params import TruckParams
-from truck_env.plant import N_DOF, discretise
-from truck_env.roads import wheel_road_heights_m
-from truck_env.sensors import I_STROKE, MEAS_NAMES, MEAS_SCALE
-from truck_env.spray import BoomPose, jet_lever_arms, jet_reaction_force_n
+from truck_env.physics.params import TruckParams
+from truck_env.physics.plant import N_DOF, discretise
+from truck_env.physics.roads import wheel_road_heights_m
+from truck_env.physics.sensors import I_STROKE, MEAS_NAMES, MEAS_SCALE
+from truck_env.physics.spray import BoomPose, jet_lever_arms, jet_reaction_force_n
 
 ENV_ID = "FireTruckAttitude-v0"
 
@@ -209,7 +209,7 @@ def test_preview_is_road_ahead_of_front_axle() -> None:
 def test_plant_maps_equilibrium_solves_static_balance() -> None:
     """K q = R z_r + P w: the start state is the static solution for road and jet."""
     maps = gym.make(ENV_ID).unwrapped.sim.nominal
-    from truck_env.plant import input_matrices, stiffness_matrix
+    from truck_env.physics.plant import input_matrices, stiffness_matrix
 
     k = stiffness_matrix(TruckParams())
     _, f_r, f_w = input_matrices(TruckParams())
@@ -228,9 +228,9 @@ def test_strokes_in_info_match_measurement_layout() -> None:
 
 def test_road_bank_interpolation_is_bit_identical_to_roads_heights() -> None:
     """The batched refill samples gridded roads exactly as their heights_m does."""
-    from truck_env.params import VehicleParams
+    from truck_env.physics.params import VehicleParams
+    from truck_env.physics.roads import ISO8608Road, SineRoad, WhiteNoiseRoad
     from truck_env.refill import RoadBank, road_heights
-    from truck_env.roads import ISO8608Road, SineRoad, WhiteNoiseRoad
 
     vehicle = VehicleParams()
     roads = [WhiteNoiseRoad(seed=3, length_m=40.0), ISO8608Road(seed=4, length_m=60.0,

@@ -71,8 +71,8 @@ def test_pickle_before_reset_and_with_sensors_randomisation_and_lag(vector: bool
 @pytest.mark.parametrize("name", baselines.CONTROLLERS)
 @pytest.mark.parametrize("n_envs", [1, 3])
 def test_every_controller_pickles_with_its_state(name: str, n_envs: int) -> None:
-    from truck_env.params import TruckParams
-    from truck_env.sensors import I_POSE, N_MEAS
+    from truck_env.physics.params import TruckParams
+    from truck_env.physics.sensors import I_POSE, N_MEAS
 
     ctrl = baselines.make_controller(name, TruckParams(), 1e-3, n_envs)
     meas = np.zeros((n_envs, N_MEAS))

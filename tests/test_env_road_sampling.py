@@ -10,9 +10,9 @@ import pytest
 import truck_env  # noqa: F401  (registers the env)
 from truck_env.blas import BlasThreads, _openblas
 from truck_env.fused import Layout, linear_road_fold
-from truck_env.params import VehicleParams
+from truck_env.physics.params import VehicleParams
+from truck_env.physics.roads import ISO8608Road, WhiteNoiseRoad, wheel_road_heights_m
 from truck_env.refill import RoadBank
-from truck_env.roads import ISO8608Road, WhiteNoiseRoad, wheel_road_heights_m
 
 ENV_ID = "FireTruckAttitude-v0"
 

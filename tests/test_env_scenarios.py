@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 
 from truck_env.episodes import DomainRandomization, sample_episode
-from truck_env.profiles import ConstantFlow
-from truck_env.roads import FlatRoad, ISO8608Road, SineRoad, TriangleBump, WhiteNoiseRoad
+from truck_env.physics.profiles import ConstantFlow
+from truck_env.physics.roads import FlatRoad, ISO8608Road, SineRoad, TriangleBump, WhiteNoiseRoad
+from truck_env.physics.spray import BoomPose, jet_lever_arms, jet_reaction_force_n
 from truck_env.scenarios import SCENARIOS, Scenario, make_scenario
-from truck_env.spray import BoomPose, jet_lever_arms, jet_reaction_force_n
 
 ENV_ID = "FireTruckAttitude-v0"
 
@@ -62,7 +62,7 @@ def test_iso8608_class_and_speed_kwargs() -> None:
 def test_paper_scenarios_default_to_the_calibration_and_keep_the_assumed_values() -> None:
     """The paper_* and bump_* scenarios take the fitted values unless told otherwise;
     ``calibration="assumed"`` gives the values used before the fit (issue 12)."""
-    from truck_env.calibration import ASSUMED_V0, PAPER
+    from truck_env.physics.calibration import ASSUMED_V0, PAPER
 
     sc = make_scenario("paper_random")
     assert sc.road_kwargs_dict == {"rms_m": PAPER.road_rms_m}
@@ -165,7 +165,7 @@ def test_mass_randomization_changes_the_dynamics() -> None:
     env = gym.make(ENV_ID, scenario="paper_sine", randomization=dr)
     _, info = env.reset(seed=0)
     scale = spec_of(env).sprung_mass_scale
-    from truck_env.params import TruckParams
+    from truck_env.physics.params import TruckParams
 
     v = TruckParams().vehicle
     weight = (v.sprung_mass_kg * scale + sum(v.unsprung_mass_kg)) * 9.81
@@ -182,7 +182,7 @@ def test_mass_randomization_changes_the_dynamics() -> None:
 
 
 def test_sample_episode_draw_order_is_fixed() -> None:
-    from truck_env.params import TruckParams
+    from truck_env.physics.params import TruckParams
 
     sc = make_scenario("paper_random")
     dr = DomainRandomization()

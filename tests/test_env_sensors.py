@@ -9,9 +9,9 @@ import pytest
 
 import baselines
 import truck_env  # noqa: F401
-from truck_env.params import TruckParams
-from truck_env.sensor_errors import REALISTIC, SensorErrors
-from truck_env.sensors import MEAS_NAMES, MEAS_SCALE, N_MEAS
+from truck_env.physics.params import TruckParams
+from truck_env.physics.sensor_errors import REALISTIC, SensorErrors
+from truck_env.physics.sensors import MEAS_NAMES, MEAS_SCALE, N_MEAS
 
 ENV_ID = "FireTruckAttitude-v0"
 

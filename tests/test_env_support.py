@@ -8,10 +8,10 @@ from typing import Any
 
 import numpy as np
 
-from truck_env.plant import N_BODY, N_DOF, N_STATE, discretise, state_space
-from truck_env.roads import wheel_road_heights_m
-from truck_env.sensors import I_ATTITUDE, I_STROKE, N_MEAS, SensorModel
-from truck_env.spray import jet_lever_arms, jet_reaction_force_n
+from truck_env.physics.plant import N_BODY, N_DOF, N_STATE, discretise, state_space
+from truck_env.physics.roads import wheel_road_heights_m
+from truck_env.physics.sensors import I_ATTITUDE, I_STROKE, N_MEAS, SensorModel
+from truck_env.physics.spray import jet_lever_arms, jet_reaction_force_n
 
 
 class ProportionalController:

@@ -24,10 +24,10 @@ from baselines.oracle_lq import (
     plan_episode,
 )
 from baselines.oracle_solver import cost_gradient, simulate_open_loop
-from truck_env.params import TruckParams
-from truck_env.profiles import ConstantFlow, SinusoidalFlow
-from truck_env.roads import FlatRoad, TriangleBump, WhiteNoiseRoad
-from truck_env.spray import BoomPose, jet_lever_arms, jet_reaction_force_n
+from truck_env.physics.params import TruckParams
+from truck_env.physics.profiles import ConstantFlow, SinusoidalFlow
+from truck_env.physics.roads import FlatRoad, TriangleBump, WhiteNoiseRoad
+from truck_env.physics.spray import BoomPose, jet_lever_arms, jet_reaction_force_n
 
 LIMIT_N = 25_000.0
 EVERY = 10  # plant steps per 10 ms control step
@@ -247,7 +247,7 @@ def test_episode_inputs_reproduce_the_env_and_the_replay_the_plan() -> None:
 def test_flat_road_without_spray_needs_no_force() -> None:
     """From the env's spec of a flat road at zero flow the plan is exactly zero force."""
     from truck_env.episodes import EpisodeSpec
-    from truck_env.profiles import PoseSchedule
+    from truck_env.physics.profiles import PoseSchedule
 
     params = TruckParams()
     b = params.boom

@@ -18,7 +18,7 @@ from experiments.oracle_front import (
     run_oracle_episode,
 )
 from experiments.pareto import closed_loop_summary, env_batch
-from truck_env.params import TruckParams
+from truck_env.physics.params import TruckParams
 
 
 def _convex_front() -> list[FrontPoint]:

@@ -1,4 +1,5 @@
-"""Parameter validation, presets and derived values (truck_env/params.py, Tables 1 and 4)."""
+"""Parameter validation, presets and derived values (truck_env/physics/params.py, Tables 1 and
+4)."""
 
 from __future__ import annotations
 
@@ -8,8 +9,8 @@ import math
 import numpy as np
 import pytest
 
-from truck_env import plant
-from truck_env.params import (
+from truck_env.physics import plant
+from truck_env.physics.params import (
     MIN_SAMPLES_PER_HOP_PERIOD,
     BoomParams,
     SimulationParams,

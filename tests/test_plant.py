@@ -1,4 +1,4 @@
-"""Physics laws of the linear plant (truck_env/plant.py, paper eqs 3–16) and its sensors."""
+"""Physics laws of the linear plant (truck_env/physics/plant.py, paper eqs 3–16) and its sensors."""
 
 from __future__ import annotations
 
@@ -10,9 +10,9 @@ import scipy.linalg as sl
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from truck_env import plant
-from truck_env.params import GRAVITY_M_S2, TruckParams, VehicleParams
-from truck_env.sensors import (
+from truck_env.physics import plant
+from truck_env.physics.params import GRAVITY_M_S2, TruckParams, VehicleParams
+from truck_env.physics.sensors import (
     I_ACTUATOR,
     I_ATTITUDE,
     I_FLOW,
@@ -26,7 +26,7 @@ from truck_env.sensors import (
     N_MEAS,
     SensorModel,
 )
-from truck_env.spray import BoomPose, jet_generalised_force
+from truck_env.physics.spray import BoomPose, jet_generalised_force
 
 MIRROR = np.array([1, 0, 3, 2, 5, 4])  # wheel index left <-> right
 ROLL_DOFS = [2, 11]  # φ and φ̇ in the 18-state vector

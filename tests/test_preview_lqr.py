@@ -10,10 +10,10 @@ import baselines
 import truck_env  # noqa: F401  (registers the env)
 from baselines.closed_loop import RoadPreview, road_under_wheels, simulate
 from baselines.preview_lqr import PreviewLQRController, PreviewLQRGains, preview_gains
-from truck_env.params import TruckParams
-from truck_env.plant import N_BODY, N_STATE
-from truck_env.roads import FlatRoad, SineRoad, TriangleBump, WhiteNoiseRoad
-from truck_env.spray import jet_reaction_force_n
+from truck_env.physics.params import TruckParams
+from truck_env.physics.plant import N_BODY, N_STATE
+from truck_env.physics.roads import FlatRoad, SineRoad, TriangleBump, WhiteNoiseRoad
+from truck_env.physics.spray import jet_reaction_force_n
 
 DT_S = 1e-3
 SPEED_M_S = 10 / 3.6

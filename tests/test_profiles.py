@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from truck_env.profiles import (
+from truck_env.physics.profiles import (
     ConstantFlow,
     HoldAngle,
     PoseSchedule,
@@ -19,7 +19,7 @@ from truck_env.profiles import (
     StepFlow,
     SweepAngle,
 )
-from truck_env.spray import BoomPose
+from truck_env.physics.spray import BoomPose
 
 T = np.linspace(0.0, 20.0, 20_001)  # [s], 1 ms grid
 

@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from truck_env.params import TruckParams, table1_params
+from truck_env.physics.params import TruckParams, table1_params
 from truck_env.render import SNAPSHOT_KEYS, TruckRenderer, check_snapshot
 
 pytest.importorskip("matplotlib")
@@ -226,7 +226,7 @@ def test_truck_env_imports_without_matplotlib() -> None:
     code = (
         "import sys; sys.modules['matplotlib'] = None\n"
         "import truck_env, truck_env.render\n"
-        "from truck_env.params import table1_params\n"
+        "from truck_env.physics.params import table1_params\n"
         "try:\n"
         "    truck_env.render.TruckRenderer(table1_params())\n"
         "except ImportError as exc:\n"
@@ -241,7 +241,7 @@ def test_no_pyplot_and_global_backend_untouched() -> None:
     code = (
         "import sys, matplotlib\n"
         "before = dict.__getitem__(matplotlib.rcParams, 'backend')\n"
-        "from truck_env.params import table1_params\n"
+        "from truck_env.physics.params import table1_params\n"
         "from truck_env.render import TruckRenderer\n"
         f"sys.path.insert(0, {str(Path(__file__).parent)!r})\n"
         "import test_render as t\n"

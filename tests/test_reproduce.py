@@ -54,9 +54,9 @@ def test_rollout_records_a_whole_episode_of_the_real_env() -> None:
     assert traj.time_s[-1] == pytest.approx(10.0)
     assert traj.dt_s == pytest.approx(0.01)
     assert np.all(traj.actuator_force_n == 0.0)  # passive: no actuator force
-    from truck_env.calibration import PAPER
+    from truck_env.physics.calibration import PAPER
 
-    # Fig. 5a's sinusoid up to the fitted maximum (L/s, errata 13; truck_env.calibration)
+    # Fig. 5a's sinusoid up to the fitted maximum (L/s, errata 13; truck_env.physics.calibration)
     assert traj.flow_lps.max() == pytest.approx(PAPER.max_flow_lps, rel=0.01)
 
 

@@ -1,4 +1,5 @@
-"""Road generators (truck_env.roads): spectra, axle delays, seeding, shapes and validation."""
+"""Road generators (truck_env.physics.roads): spectra, axle delays, seeding, shapes and
+validation."""
 
 from __future__ import annotations
 
@@ -11,8 +12,8 @@ import numpy as np
 import pytest
 from scipy.signal import welch
 
-from truck_env.params import VehicleParams
-from truck_env.roads import (
+from truck_env.physics.params import VehicleParams
+from truck_env.physics.roads import (
     ISO8608_GD_N0_M3,
     ISO8608_N0_CPM,
     ROAD_KINDS,

@@ -1,4 +1,5 @@
-"""Jet reaction force and its generalised forces (truck_env/spray.py, paper eqs 2–5, 19–21, 30)."""
+"""Jet reaction force and its generalised forces (truck_env/physics/spray.py, paper eqs 2–5, 19–21,
+30)."""
 
 from __future__ import annotations
 
@@ -10,10 +11,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from truck_env import spray
-from truck_env.params import BoomParams, TruckParams
-from truck_env.plant import body_inertias
-from truck_env.spray import BoomPose
+from truck_env.physics import spray
+from truck_env.physics.params import BoomParams, TruckParams
+from truck_env.physics.plant import body_inertias
+from truck_env.physics.spray import BoomPose
 
 # unit conversions, by definition (NIST SP 811)
 M_PER_IN = 0.0254
@@ -263,7 +264,7 @@ def test_steady_heave_under_full_jet_depends_on_the_geometry(geometry: str,
     moment's sign moves the heave through K_Zθ = 2k(b + c − a) ≠ 0 (a − b − c = −0.10 m), so
     the two geometries sink the body by different amounts (issue 12: −2.533 against −1.806 mm)
     while the roll is the same up to sign."""
-    from truck_env.plant import N_BODY, N_DOF, stiffness_matrix
+    from truck_env.physics.plant import N_BODY, N_DOF, stiffness_matrix
 
     params = TruckParams(boom=BoomParams(geometry=geometry))
     b = params.boom

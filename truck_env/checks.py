@@ -1,6 +1,6 @@
 """Run-time checks of what enters a running simulation: actions and a base controller's forces.
 
-Everything set at construction is validated there (ranges, :mod:`truck_env.params`); what
+Everything set at construction is validated there (ranges, :mod:`truck_env.physics.params`); what
 arrives at every step is checked here, cheaply:
 
 * actions: real numbers of the right shape (:func:`as_real_array`; ``float`` arrays pass at the

@@ -26,9 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .fused import N_SIG, Layout
-from .params import N_WHEELS
-from .plant import N_JET
-from .sensors import N_MEAS
+from .physics.params import N_WHEELS
+from .physics.plant import N_JET
+from .physics.sensors import N_MEAS
 
 N_EXO = N_JET + N_WHEELS + N_SIG + 1
 """Exogenous rows of the plant map per plant step: [w (3) | road (6) | sig (6) | 1]."""

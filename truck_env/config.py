@@ -11,7 +11,7 @@ Both envs take the same keyword arguments (unknown ones raise, naming them):
                      the env's number of trucks; ``controller_kwargs`` go to
                      ``baselines.make_controller``
 ``control_dt_s``     control step [s] in (0, 1], default 0.01; a whole number k of plant
-                     steps, 1 <= k <= ``truck_env.steps.MAX_PLANT_STEPS`` (200)
+                     steps, 1 <= k <= ``truck_env.physics.plant.MAX_PLANT_STEPS`` (200)
 ``plant_dt_s``       plant step [s] in [1e-5, 0.01] and short enough for the wheel hop
                      (``params.TruckParams``), default ``params.sim.plant_dt_s`` (1 ms)
 ``params``           ``TruckParams`` (default Table 1)
@@ -23,7 +23,7 @@ Both envs take the same keyword arguments (unknown ones raise, naming them):
 ``termination``      ``TerminationLimits`` or dict of its fields
 ``sensors``          sensor errors every consumer sees (base controller, observation):
                      None/"ideal" (default, exact), "realistic", a ``SensorErrors`` or a dict
-                     of its fields (truck_env.sensor_errors)
+                     of its fields (truck_env.physics.sensor_errors)
 ``sensor_noise_std`` shorthand for ``sensors={"noise_std": ...}``: None, 31 stds or
                      {measurement name: std} (SI units); not together with ``sensors``
 ``include_base_force`` (True or False), ``preview_distances_m`` (at most 64 in [0, 100] m),
@@ -37,7 +37,7 @@ Both envs take the same keyword arguments (unknown ones raise, naming them):
                      ``truck_env.fused.ROAD_SAMPLINGS`` and tests/test_env_road_sampling.py)
 ``action_layout``    ``"wheels"`` (default: 6 entries, one per strut) or ``"axle_pairs"`` (3,
                      one per axle, equal on left and right: no roll authority; see
-                     ``truck_env.actuator.ACTION_LAYOUTS``)
+                     ``truck_env.physics.actuator.ACTION_LAYOUTS``)
 ``render_mode``      None, "rgb_array" or "human"
 ==================== ============================================================================
 
@@ -46,7 +46,7 @@ Both envs take the same keyword arguments (unknown ones raise, naming them):
 
 Numbers are real numbers (int or float; a bool, a numeric string or a complex number is
 refused), finite and in the range given here or in the field's docstring; errors name the
-keyword (or field), the value and the allowed range (:func:`truck_env.params._check_range`).
+keyword (or field), the value and the allowed range (:func:`truck_env.physics.params._check_range`).
 """
 
 from __future__ import annotations
@@ -56,7 +56,10 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from .actuator import (
+from .episodes import DomainRandomization
+from .fused import ROAD_SAMPLINGS
+from .observation import DEFAULT_PREVIEW_SCALE_M, ObservationConfig
+from .physics.actuator import (
     DEFAULT_FORCE_LIMIT_N,
     DEFAULT_RESIDUAL_SCALE,
     FORCE_LIMIT_RANGE_N,
@@ -64,10 +67,7 @@ from .actuator import (
     check_lag,
     n_action,
 )
-from .episodes import DomainRandomization
-from .fused import ROAD_SAMPLINGS
-from .observation import DEFAULT_PREVIEW_SCALE_M, ObservationConfig
-from .params import (
+from .physics.params import (
     MIN_PLANT_DT_S,
     SimulationParams,
     TruckParams,
@@ -75,6 +75,7 @@ from .params import (
     check_bool,
     check_int,
 )
+from .physics.sensor_errors import IDEAL, SensorErrors
 from .reward import RewardWeights
 from .scenarios import (
     DEFAULT_SCENARIO,
@@ -83,7 +84,6 @@ from .scenarios import (
     coerce_dataclass,
     make_scenario,
 )
-from .sensor_errors import IDEAL, SensorErrors
 from .steps import MAX_CHUNK_STEPS, plant_steps_per_control
 from .termination import TerminationLimits
 

@@ -2,7 +2,7 @@
 
 Action ``Box(-1, 1, (6,), float32)``, one per strut in wheel order (front-left, front-right,
 middle-left, middle-right, rear-left, rear-right), or with ``action_layout="axle_pairs"``
-``Box(-1, 1, (3,))``, one per axle applied to both its struts (truck_env.actuator):
+``Box(-1, 1, (3,))``, one per axle applied to both its struts (truck_env.physics.actuator):
 
 * no base controller: force command ``U = force_limit_n · a`` (default limit 25 kN ≈ half the
   ≈49 kN static suspension load per wheel);
@@ -44,19 +44,20 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from .actuator import n_action, per_wheel
 from .checks import as_real_array
 from .config import EnvConfig, build_config_checked, make_base_controller, parse_options
 from .episodes import sample_episode
 from .observation import observation_space
+from .physics.actuator import n_action, per_wheel
 from .render_snapshot import RENDER_AHEAD_M
 from .sim import TruckSim
 from .sim_one import info_one, step_one
 
 
 def action_space(layout: str) -> spaces.Box:
-    """A new Box(-1, 1, (6,)) or, for ``"axle_pairs"``, Box(-1, 1, (3,)) (truck_env.actuator);
-    new per env, so that seeding one env's action space leaves the others alone."""
+    """A new Box(-1, 1, (6,)) or, for ``"axle_pairs"``, Box(-1, 1, (3,))
+    (truck_env.physics.actuator); new per env, so that seeding one env's action space leaves the
+    others alone."""
     return spaces.Box(-1.0, 1.0, (n_action(layout),), dtype=np.float32)
 
 

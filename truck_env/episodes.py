@@ -16,10 +16,11 @@ from typing import Any
 
 import numpy as np
 
-from .actuator import MIN_LAG_S, check_lag
-from .params import TruckParams, _check_range
-from .profiles import ConstantFlow, FlowProfile, HoldAngle, PoseSchedule
-from .roads import ISO8608_GD_N0_M3, make_road
+from .physics.actuator import MIN_LAG_S, check_lag
+from .physics.params import TruckParams, _check_range
+from .physics.profiles import ConstantFlow, FlowProfile, HoldAngle, PoseSchedule
+from .physics.roads import ISO8608_GD_N0_M3, make_road
+from .physics.sensor_errors import MAX_DELAY_STEPS
 from .scenarios import (
     KMH_PER_M_S,
     RANDOM_ROAD_KINDS,
@@ -28,7 +29,6 @@ from .scenarios import (
     Scenario,
     coerce_dataclass,
 )
-from .sensor_errors import MAX_DELAY_STEPS
 
 Range = tuple[float, float] | None
 
@@ -75,8 +75,8 @@ class DomainRandomization:
     """Chassis and boom masses and the body inertias scaled together (e.g. payload, tank)."""
     actuator_lag_s: Range = None
     """Servo first-order time constant [s], in [0, 0.2], each end 0 or at least
-    ``actuator.MIN_LAG_S``; replaces the env's ``actuator_lag_s`` (truck_env.actuator). A draw
-    below ``MIN_LAG_S`` (only from a range starting at 0; probability MIN_LAG_S/high) is
+    ``actuator.MIN_LAG_S``; replaces the env's ``actuator_lag_s`` (truck_env.physics.actuator). A
+    draw below ``MIN_LAG_S`` (only from a range starting at 0; probability MIN_LAG_S/high) is
     taken as 0, the instant servo it cannot be told apart from."""
     sensor_noise_scale: Range = None
     """Factor on the env's sensor noise stds (``sensors``), in [0, 10]."""

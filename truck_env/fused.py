@@ -10,7 +10,7 @@ features and limit checks in ONE matrix product per step (rows are trucks)::
   (plant map); ``w``: generalised jet force, held; ``z_r[j]``: road under the wheels at plant
   step j; ``sig``: [jet force, flow, 4 pose angles], passed through to the measurement.
 * Everything in ``out`` is linear (affine through the constant 1) in the inputs: the state
-  and measurement by the exact ZOH plant folded over the step (:mod:`truck_env.plant`), the
+  and measurement by the exact ZOH plant folded over the step (:mod:`truck_env.physics.plant`), the
   tyre load ``static − k_t (z_w − z_r)`` (plant.tyre_forces_n), the features whose squares
   are the reward terms (:mod:`truck_env.reward`), and margins that are all < 0 while no
   physical limit is crossed (:mod:`truck_env.termination`).
@@ -26,9 +26,9 @@ from typing import Any
 
 import numpy as np
 
-from .actuator import with_lag
-from .params import N_WHEELS, TruckParams
-from .plant import (
+from .physics.actuator import with_lag
+from .physics.params import N_WHEELS, TruckParams
+from .physics.plant import (
     N_DOF,
     N_JET,
     N_STATE,
@@ -39,8 +39,8 @@ from .plant import (
     static_equilibrium,
     stiffness_matrix,
 )
+from .physics.sensors import I_ROLL, I_STROKE, N_LINEAR, N_MEAS, SensorModel
 from .reward import REWARD_TERMS, RewardWeights
-from .sensors import I_ROLL, I_STROKE, N_LINEAR, N_MEAS, SensorModel
 from .termination import TerminationLimits
 
 N_SIG = 6
@@ -73,7 +73,7 @@ def fold(ad: np.ndarray, bd: np.ndarray, n_steps: int) -> tuple[np.ndarray, ...]
     """Compose ``n_steps`` steps of ``x⁺ = Ad x + Bd [U, z_r, w]`` (any state size).
 
     Returns (phi, g_u, g_w, g_r) with g_r (S, 6·n) step-major: the algebra of
-    :meth:`truck_env.plant.DiscretePlant.folded`, which is fixed to the 18-state plant.
+    :meth:`truck_env.physics.plant.DiscretePlant.folded`, which is fixed to the 18-state plant.
     """
     check_fold_steps(n_steps)
     bu, br, bw = bd[:, :N_WHEELS], bd[:, N_WHEELS:2 * N_WHEELS], bd[:, 2 * N_WHEELS:]

@@ -15,8 +15,8 @@ import math
 import numpy as np
 
 from .fused import Layout, OutputSpec
-from .params import N_WHEELS
-from .sensors import I_ROLL, I_STROKE, N_LINEAR
+from .physics.params import N_WHEELS
+from .physics.sensors import I_ROLL, I_STROKE, N_LINEAR
 
 LEAN_MIN_ENVS = 128
 """From this many trucks on the core uses the narrow product (measured crossover, 2 cores)."""

@@ -2,9 +2,10 @@
 
 Layout (float32), in order:
 
-1. ``meas / MEAS_SCALE`` (31): Contract 1 (:mod:`truck_env.sensors`), names, units and scales in
+1. ``meas / MEAS_SCALE`` (31): Contract 1 (:mod:`truck_env.physics.sensors`), names, units and
+scales in
    ``sensors.MEASUREMENTS``: the *measured* values (with the env's sensor errors,
-   :mod:`truck_env.sensor_errors`) at the last plant instant of the control step — the very
+   :mod:`truck_env.physics.sensor_errors`) at the last plant instant of the control step — the very
    reading the base controller gets first in the next control step.
 2. ``include_base_force``: the base controller's desired forces / force_limit_n (6).
 3. ``preview_distances_m`` (P distances ahead of the front axle [m]): road heights of the left
@@ -21,8 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 from gymnasium import spaces
 
-from .params import N_WHEELS, _check_range, _set_range, check_bool
-from .sensors import I_ACTUATOR, I_FLOW, I_JET_FORCE, MEAS_SCALE, N_MEAS
+from .physics.params import N_WHEELS, _check_range, _set_range, check_bool
+from .physics.sensors import I_ACTUATOR, I_FLOW, I_JET_FORCE, MEAS_SCALE, N_MEAS
 
 DEFAULT_PREVIEW_SCALE_M = 0.05
 """Normalisation of previewed road heights [m]."""

@@ -3,7 +3,7 @@
 Trucks are filled together, without a Python loop over them where it can be avoided:
 
 * deterministic roads (flat, sine, bump) are grouped by equal road objects and sampled with
-  one :func:`truck_env.roads.wheel_road_heights_m` call per group;
+  one :func:`truck_env.physics.roads.wheel_road_heights_m` call per group;
 * seeded gridded roads (white noise, ISO 8608), one per truck, are kept in a :class:`RoadBank`
   and interpolated for all trucks at once with exactly the arithmetic of their ``heights_m``
   (linear between grid points; a test checks the results are bit-identical);
@@ -20,9 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from .params import N_WHEELS, VehicleParams
-from .roads import FlatRoad, wheel_distances_m, wheel_road_heights_m
-from .spray import BoomPose, jet_lever_arms, jet_reaction_force_n
+from .physics.params import N_WHEELS, VehicleParams
+from .physics.roads import FlatRoad, wheel_distances_m, wheel_road_heights_m
+from .physics.spray import BoomPose, jet_lever_arms, jet_reaction_force_n
 
 BLOCK_SAMPLES = 65_536
 """Road samples interpolated per block (~0.5 MB per temporary: stays in cache)."""

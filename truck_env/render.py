@@ -19,7 +19,8 @@ positive, as everywhere in the project):
   by the same exaggeration ``e`` as the angles, so the picture stays consistent (a wheel on a
   20 mm bump sits 0.4 m high at ``e = 20``); the geometry itself is drawn to scale.
 * Struts are coloured by the applied actuator force: orange pushes the body up, cyan pulls it
-  down, grey is zero; full colour at the actuator normalisation scale of :mod:`truck_env.sensors`.
+  down, grey is zero; full colour at the actuator normalisation scale of
+:mod:`truck_env.physics.sensors`.
 """
 
 from __future__ import annotations
@@ -29,9 +30,9 @@ from typing import Any
 
 import numpy as np
 
-from .params import N_WHEELS, TruckParams, _check_range
-from .sensors import I_ACTUATOR, MEAS_SCALE
-from .spray import (
+from .physics.params import N_WHEELS, TruckParams, _check_range
+from .physics.sensors import I_ACTUATOR, MEAS_SCALE
+from .physics.spray import (
     BoomPose,
     hinge_position_m,
     jet_reaction_force_n,

@@ -6,8 +6,8 @@ from typing import Any
 
 import numpy as np
 
-from .plant import N_BODY, N_DOF
-from .sensors import I_ACTUATOR, I_FLOW, I_JET_FORCE, I_POSE
+from .physics.plant import N_BODY, N_DOF
+from .physics.sensors import I_ACTUATOR, I_FLOW, I_JET_FORCE, I_POSE
 
 RENDER_AHEAD_M = 4.0
 """The rendered road extends this far ahead of the front axle [m]."""

@@ -12,9 +12,9 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
-from .calibration import calibration as calibration_values
-from .params import _check_range, _set_range
-from .profiles import (
+from .physics.calibration import calibration as calibration_values
+from .physics.params import _check_range, _set_range
+from .physics.profiles import (
     MAX_FLOW_LPS,
     PERIOD_RANGE_S,
     ConstantFlow,
@@ -26,7 +26,7 @@ from .profiles import (
     StepFlow,
     SweepAngle,
 )
-from .roads import ISO8608_GD_N0_M3, ROAD_KINDS, make_road
+from .physics.roads import ISO8608_GD_N0_M3, ROAD_KINDS, make_road
 
 RANDOM_ROAD_KINDS = ("white_noise", "iso8608")
 """Road kinds generated from a seed; the env sets their ``seed`` and ``length_m``."""
@@ -49,7 +49,7 @@ PAPER_ROAD_CLASS = "A"
 class Scenario:
     """One driving-and-spraying situation.
 
-    ``road_kwargs`` are passed to :func:`truck_env.roads.make_road`; for the random kinds
+    ``road_kwargs`` are passed to :func:`truck_env.physics.roads.make_road`; for the random kinds
     (:data:`RANDOM_ROAD_KINDS`) the env adds ``seed`` and ``length_m``. ``pose=None`` holds
     the nominal pose of ``TruckParams.boom``. The front axle starts at ``start_distance_m``.
     """
@@ -91,7 +91,7 @@ class Scenario:
         _set_range(self, "duration_s", *DURATION_RANGE_S)
         _set_range(self, "start_distance_m", -1e5, 1e5)
         if not isinstance(self.flow, ConstantFlow | SinusoidalFlow | StepFlow | RandomFlow):
-            raise TypeError(f"{owner}.flow must be a truck_env.profiles flow profile, got "
+            raise TypeError(f"{owner}.flow must be a truck_env.physics.profiles flow profile, got "
                             f"{type(self.flow).__name__}")
         if self.pose is not None and not isinstance(self.pose, PoseSchedule):
             raise TypeError(f"{owner}.pose must be a PoseSchedule or None, got "
@@ -172,8 +172,8 @@ def paper_random(speed_kmh: float = 10.0, road_rms_m: float | None = None,
                  calibration: str = "paper") -> Scenario:
     """Table 2: white-noise road (Fig. 4, roads.WhiteNoiseRoad) at 10 km/h with the sinusoidal
     spray (Fig. 5a), 10 s. Left None, the road's rms elevation, the spray maximum and period
-    come from ``calibration`` (:mod:`truck_env.calibration`: fitted to Table 2's passive column
-    by default, ``"assumed"`` for the values before the fit: ISO class A, 120 L/s, 4 s).
+    come from ``calibration`` (:mod:`truck_env.physics.calibration`: fitted to Table 2's passive
+    column by default, ``"assumed"`` for the values before the fit: ISO class A, 120 L/s, 4 s).
     ``road_class`` (an ISO 8608 class) replaces the rms elevation."""
     _common("paper_random", speed_kmh, duration_s)
     _spray("paper_random", max_flow_lps, flow_period_s)

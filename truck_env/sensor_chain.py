@@ -1,7 +1,7 @@
 """The batched core's sensors: one measured value per plant instant, for every consumer.
 
 :class:`SensorChain` turns the true measurement rows (N, 31) of each plant instant into the
-measured ones (:mod:`truck_env.sensor_errors`): per truck a bias drawn at reset, noise from
+measured ones (:mod:`truck_env.physics.sensor_errors`): per truck a bias drawn at reset, noise from
 the truck's episode generator, a delay line, quantisation. It is called exactly once per plant
 instant; the core hands that one reading to the base controller and, at the end of a control
 step, to the observation (which is therefore the reading the controller gets first in the next
@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .sensor_errors import SensorErrors, quantize
-from .sensors import N_MEAS
+from .physics.sensor_errors import SensorErrors, quantize
+from .physics.sensors import N_MEAS
 
 NOISE_BUDGET_FLOATS = 8_000_000
 """Noise samples kept ahead for all trucks together (64 MB of float64)."""

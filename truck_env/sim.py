@@ -9,9 +9,9 @@ no physics of its own:
   controller runs at the plant rate (Contract 2); from ``LEAN_MIN_ENVS`` trucks on, the product
   keeps only the state and linear-measurement columns and :mod:`truck_env.lean` fills in the
   rest with array operations (fewer flops at large N);
-* road heights under the wheels (:mod:`truck_env.roads`) on the plant-step grid, the flow and
-  pose profiles and the jet's generalised force (:mod:`truck_env.spray`) on the control-step
-  grid, precomputed for all trucks together (:mod:`truck_env.refill`) in chunks of
+* road heights under the wheels (:mod:`truck_env.physics.roads`) on the plant-step grid, the flow
+  and pose profiles and the jet's generalised force (:mod:`truck_env.physics.spray`) on the
+  control-step grid, precomputed for all trucks together (:mod:`truck_env.refill`) in chunks of
   ``chunk_steps`` control steps (default :func:`auto_chunk_steps`). Memory, float64: the
   chunk ``chunk_steps·N·(6n + 17)`` (+ 31 with noise, + 2P with preview), 48 · 4096 · 77 · 8 B
   ≈ 121 MB at N = 4096, n = 10; the random roads' grids ``N·2·n_points``, ≈ 150 MB at
@@ -42,15 +42,23 @@ from typing import Any
 
 import numpy as np
 
-from .actuator import ActuatorParams
 from .checks import MAX_FORCE_SQ, checked_forces, non_finite_forces, non_finite_state
 from .episodes import EpisodeSpec, scaled_params
 from .fused import N_SIG, ROAD_SAMPLINGS, Layout, OutputSpec, PlantMaps, term_aggregator
 from .lean import LEAN_MIN_ENVS, LeanCompleter
 from .observation import ObservationConfig
-from .params import N_WHEELS, TruckParams, check_int
-from .plant import N_JET, N_STATE
-from .profiles import HoldAngle
+from .physics.actuator import ActuatorParams
+from .physics.params import N_WHEELS, TruckParams, check_int
+from .physics.plant import N_JET, N_STATE
+from .physics.profiles import HoldAngle
+from .physics.roads import wheel_road_heights_m
+from .physics.sensor_errors import IDEAL, SensorErrors
+from .physics.sensors import (
+    MEAS_SCALE,
+    N_LINEAR,
+    N_MEAS,
+)
+from .physics.spray import jet_lever_arms
 from .refill import (
     JetPlan,
     RoadBank,
@@ -58,18 +66,10 @@ from .refill import (
     preview_heights,
 )
 from .reward import REWARD_TERMS, RewardWeights
-from .roads import wheel_road_heights_m
 from .sensor_chain import SensorChain
-from .sensor_errors import IDEAL, SensorErrors
-from .sensors import (
-    MEAS_SCALE,
-    N_LINEAR,
-    N_MEAS,
-)
 from .sim_fill import fill_many, preview, signals
 from .sim_info import info_batch, info_row
 from .sim_one import OneTruck
-from .spray import jet_lever_arms
 from .steps import (
     MAX_CHUNK_STEPS,
     auto_chunk_steps,

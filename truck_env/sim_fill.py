@@ -12,8 +12,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .fused import N_SIG
-from .params import N_WHEELS
-from .plant import N_JET
+from .physics.params import N_WHEELS
+from .physics.plant import N_JET
 from .refill import JetPlan, jet_signals, preview_heights, road_heights
 
 if TYPE_CHECKING:

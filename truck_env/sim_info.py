@@ -6,8 +6,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .reward import REWARD_TERMS
-from .sensors import (
+from .physics.sensors import (
     I_ACTUATOR,
     I_FLOW,
     I_JET_FORCE,
@@ -16,6 +15,7 @@ from .sensors import (
     I_STROKE_RATE,
     I_VERT_ACC,
 )
+from .reward import REWARD_TERMS
 from .termination import TERMINATIONS
 
 if TYPE_CHECKING:

@@ -22,9 +22,9 @@ import numpy as np
 from .checks import MAX_FORCE_SQ, checked_forces, non_finite_forces, non_finite_state
 from .closed_fold import FoldedLoop, fold_closed_loop
 from .fused import N_SIG
-from .params import N_WHEELS
-from .plant import N_JET
-from .sensors import (
+from .physics.params import N_WHEELS
+from .physics.plant import N_JET
+from .physics.sensors import (
     I_ACTUATOR,
     I_FLOW,
     I_JET_FORCE,

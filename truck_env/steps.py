@@ -1,8 +1,8 @@
 """Bounds on the time grid and on the chunk of precomputed inputs (sizes, not physics).
 
 * :func:`plant_steps_per_control`: a control step is a whole number n of plant steps,
-  1 <= n <= :data:`MAX_PLANT_STEPS`; building the maps, folding them and the single env's
-  per-plant-step buffers all grow with n (at n = 10,000 one make took 10.8 s).
+  1 <= n <= :data:`truck_env.physics.plant.MAX_PLANT_STEPS`; building the maps, folding them and the
+  single env's per-plant-step buffers all grow with n (at n = 10,000 one make took 10.8 s).
 * The chunk: inputs of ``chunk_steps`` control steps are precomputed for all trucks at once
   (:mod:`truck_env.refill`); :func:`chunk_steps_for` picks or checks that length against
   :data:`MAX_CHUNK_BYTES`, so that a large ``chunk_steps`` or ``num_envs`` is refused with an
@@ -13,10 +13,9 @@ from __future__ import annotations
 
 import math
 
-from .params import _check_range
+from .physics.params import _check_range
+from .physics.plant import MAX_PLANT_STEPS
 
-MAX_PLANT_STEPS = 200
-"""Most plant steps per control step (the default is 10: 10 ms over 1 ms)."""
 MAX_CHUNK_STEPS = 1_000_000
 """Largest ``chunk_steps`` accepted at all (the memory bound below usually binds first)."""
 MAX_CHUNK_BYTES = 2**30
@@ -73,5 +72,5 @@ def chunk_steps_for(chunk_steps: int | None, n_envs: int, floats_per_truck_step:
     return chunk_steps
 
 
-__all__ = ["CHUNK_BUDGET", "MAX_CHUNK_BYTES", "MAX_CHUNK_STEPS", "MAX_PLANT_STEPS",
-           "auto_chunk_steps", "chunk_steps_for", "plant_steps_per_control"]
+__all__ = ["CHUNK_BUDGET", "MAX_CHUNK_BYTES", "MAX_CHUNK_STEPS", "auto_chunk_steps",
+           "chunk_steps_for", "plant_steps_per_control"]

@@ -40,7 +40,7 @@ from .config import build_config_checked, parse_options
 from .env import action_space, check_action, lookahead_m, make_sim
 from .episodes import sample_episode
 from .observation import observation_space
-from .params import check_int
+from .physics.params import check_int
 
 MAX_ENVS = 10**7
 """Most sub-envs (the chunk's memory budget, truck_env.steps, usually binds first)."""

@@ -5,7 +5,7 @@ says 0–120 L/min, which gives F ≈ 1.3 N at A_e = 3.11e-3 m² and cannot dist
 the introduction's 30–120 L/s gives kilonewtons, which is what a fire monitor produces and
 what the fire service's nozzle-reaction rule predicts (errata 13; ``docs/model.md``).
 
-Geometry (body frame of :mod:`truck_env.plant`: x forward, y left, z up, origin chassis CG),
+Geometry (body frame of :mod:`truck_env.physics.plant`: x forward, y left, z up, origin chassis CG),
 with ``s = BoomParams.boom_sign`` (−1 for the default ``geometry="paper"``: hinge d ahead of
 the CG, boom rearward at γ = 0; +1 for ``"rear_hinge"``: hinge d behind, boom forward):
 nozzle ``r = (−s d + s B cosδ cosγ, −s B cosδ sinγ, h_hinge + B sinδ)``; water leaves along
@@ -109,7 +109,7 @@ def jet_acceleration_gain(params: TruckParams, pose: BoomPose,
                           inertias: tuple[float, float, float] | None = None) -> np.ndarray:
     """H (…, 3): body acceleration per newton of jet force [m/s²/N, rad/s²/N] (eq 30 done right).
 
-    ``inertias`` = (m_b, I_θ, I_φ); default: :func:`truck_env.plant.body_inertias` at the
+    ``inertias`` = (m_b, I_θ, I_φ); default: :func:`truck_env.physics.plant.body_inertias` at the
     nominal pose.
     """
     if inertias is None:

@@ -342,7 +342,7 @@ class SimulationParams:
 MIN_PLANT_DT_S = 1e-5
 """Shortest plant step [s]: 10 µs resolves 5 kHz, 500× the Table 1 wheel hop (≈9.6 Hz); the
 cost of building the maps grows with the number of plant steps per control step
-(``truck_env.sim.MAX_PLANT_STEPS`` bounds that too)."""
+(``truck_env.physics.plant.MAX_PLANT_STEPS`` bounds that too)."""
 
 
 INERTIA_MODELS = ("table_total", "parallel_axis")

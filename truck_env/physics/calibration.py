@@ -12,9 +12,9 @@ fitted on as few of the paper's cells as possible (``docs/model.md``, section 10
   column).
 
 Every other cell (MADRC in Tables 2, 3 and 5, the rest of Table 3) is a prediction. The fitted
-numbers live in the data file ``truck_env/data/paper_calibration.json``, which the calibration
-script writes; the ``paper_*`` and ``bump_*`` scenarios and the ADRC-family gains default to
-them. The values the project assumed before the calibration stay reachable by name
+numbers live in the data file ``truck_env/physics/data/paper_calibration.json``, which the
+calibration script writes; the ``paper_*`` and ``bump_*`` scenarios and the ADRC-family gains
+default to them. The values the project assumed before the calibration stay reachable by name
 (:data:`ASSUMED_V0`, scenario kwarg ``calibration="assumed"``).
 """
 

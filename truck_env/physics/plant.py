@@ -1,6 +1,6 @@
 """The linear 9-DOF mechanical plant: body heave/pitch/roll and six wheels (paper eqs 3–16).
 
-Pure functions of :class:`~truck_env.params.TruckParams`; no Gymnasium here.
+Pure functions of :class:`~truck_env.physics.params.TruckParams`; no Gymnasium here.
 
 Sign convention (one for everything, derived by virtual work; see ``docs/model.md``):
 body frame x forward, y left, z up, origin at the chassis CG. Heave Z is up. Pitch θ is a
@@ -19,7 +19,7 @@ under gravity, so gravity does not appear in the equations of motion; the state 
 * ``U``: actuator forces, pushing body up and wheel down (eq 8) [N].
 * ``z_r``: road height under each wheel [m]; ``R = [0; diag(k_t)]``.
 * ``w = [F_z, M_θ, M_φ]``: generalised jet force on the body [N, N·m, N·m] (eqs 16–21
-  corrected: errata 7), from :mod:`truck_env.spray`.
+  corrected: errata 7), from :mod:`truck_env.physics.spray`.
 """
 
 from __future__ import annotations
@@ -36,6 +36,9 @@ N_BODY = 3
 N_DOF = N_BODY + N_WHEELS  # 9 generalised coordinates
 N_STATE = 2 * N_DOF  # 18 states
 N_JET = 3  # generalised jet force components
+MAX_PLANT_STEPS = 200
+"""Most plant steps folded into one map, and so per control step (the default is 10: 10 ms
+over 1 ms): the fold's cost and memory, and the env's per-plant-step buffers, grow with it."""
 
 
 def hinge_kinematics(params: TruckParams) -> np.ndarray:
@@ -210,8 +213,6 @@ class FoldedPlant:
 def check_fold_steps(n_steps: int) -> None:
     """n_steps of a fold: an int in [1, MAX_PLANT_STEPS] (the fold's cost and memory grow
     with it; a huge count would never return)."""
-    from .steps import MAX_PLANT_STEPS  # local: steps is about the env's grid
-
     check_int("", "n_steps", n_steps, 1, MAX_PLANT_STEPS)
 
 

@@ -1,6 +1,6 @@
 """What is wrong with real sensors: noise, a constant bias, a delay and quantisation.
 
-Every consumer of the measurement vector (Contract 1, :mod:`truck_env.sensors`) — a base
+Every consumer of the measurement vector (Contract 1, :mod:`truck_env.physics.sensors`) — a base
 controller at the plant rate, a user's controller, the observation — reads the same
 *measured* value, made from the true one at every plant step by :func:`measure`::
 
