@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from truck_env.physics.actuator import n_action
+from truck_env.spaces import n_action
 
 from .envs import ATTITUDE_KEYS, FORCE_KEY, make_native_vec, make_single_env
 from .seeds import HELD_OUT_ROAD_SEEDS

@@ -4,7 +4,7 @@ The truck is symmetric about its x–z plane (wheel positions ``y = ±l/2``, ide
 struts, CG on the centre line, :mod:`truck_env.physics.params`); only the boom/monitor pose and the
 road break the symmetry, and both are in the observation. Mirroring ``y → −y`` (body frame x
 forward, y left, z up, ``docs/architecture.md``) acts on the env observation
-(:mod:`truck_env.observation`, :mod:`truck_env.physics.sensors`) as follows:
+(:mod:`truck_env.core.observation`, :mod:`truck_env.physics.sensors`) as follows:
 
 * heave, pitch, their rates, vertical acceleration, jet force, flow, luffing δ and jet
   elevation α: unchanged;
@@ -113,9 +113,8 @@ class MirrorMap:
 
 def observation_mirror(include_base_force: bool, n_preview: int) -> MirrorMap:
     """The mirror on the env observation (``meas / MEAS_SCALE``, then the extras)."""
-    from truck_env.observation import N_MEAS
     from truck_env.physics.params import N_WHEELS
-    from truck_env.physics.sensors import MEAS_NAMES, MEAS_SCALE
+    from truck_env.physics.sensors import MEAS_NAMES, MEAS_SCALE, N_MEAS
 
     n = N_MEAS + (N_WHEELS if include_base_force else 0) + 2 * int(n_preview)
     perm = np.arange(n)

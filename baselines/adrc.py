@@ -46,7 +46,7 @@ from typing import Any
 
 import numpy as np
 
-from truck_env.closed_fold import ZoneLinearModel
+from truck_env.core.closed_fold import ZoneLinearModel
 from truck_env.physics.params import TruckParams
 from truck_env.physics.plant import body_inertias, hinge_kinematics
 from truck_env.physics.sensors import I_ACTUATOR, I_ATTITUDE, I_JET_FORCE, I_POSE, I_RATES, N_MEAS
@@ -222,7 +222,7 @@ class ADRCController(Controller):
     def zone_linear_model(self, meas: np.ndarray) -> ZoneLinearModel:
         """One call as an exact linear map at the pose of ``meas`` (1, N_MEAS), valid while
         every fal argument is inside its linear zone (|e| ≤ δ, |z1| ≤ δ1, |z2| ≤ δ2 for the
-        non-linear fal exponents), for :mod:`truck_env.closed_fold`. F_l·H (MADRC) is linear
+        non-linear fal exponents), for :mod:`truck_env.core.closed_fold`. F_l·H (MADRC) is linear
         in the measured jet force at a fixed pose."""
         pose = np.asarray(meas, dtype=float)[0, I_POSE]
         twin = type(self)(self.params, self.dt_s, 1 + self.n_state + N_MEAS,
@@ -289,7 +289,7 @@ class ADRCController(Controller):
 
         A new array for n_envs > 1. For n_envs == 1 the same (1, 6) array is returned by
         every call and overwritten by the next one (~0.7 µs of the ~5 µs call): copy it to
-        keep it (``truck_env.sim`` and :mod:`baselines.closed_loop` consume it at once).
+        keep it (``truck_env.core.sim`` and :mod:`baselines.closed_loop` consume it at once).
         """
         if getattr(meas, "shape", None) != self._meas_shape:
             self._check_meas(meas)

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from truck_env.closed_fold import ZoneLinearModel
+from truck_env.core.closed_fold import ZoneLinearModel
 from truck_env.physics.params import N_WHEELS, TruckParams, check_int, check_real
 from truck_env.physics.sensors import I_POSE, N_MEAS
 
@@ -127,7 +127,7 @@ class PassiveController(Controller):
         return self._zeros.copy()
 
     def zone_linear_model(self, meas: np.ndarray) -> ZoneLinearModel:
-        """Zero force, no state: linear everywhere (truck_env.closed_fold)."""
+        """Zero force, no state: linear everywhere (truck_env.core.closed_fold)."""
         zero = np.zeros((0, N_MEAS))
         return ZoneLinearModel(az=np.zeros((0, 0)), am=zero, kz=np.zeros((N_WHEELS, 0)),
                                km=np.zeros((N_WHEELS, N_MEAS)), gz=np.zeros((0, 0)), gm=zero,

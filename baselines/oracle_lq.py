@@ -37,7 +37,7 @@ denominators given: the per-seed passive RMS (the agent bar's J); for the tables
 plan with the mean passive RMS as ``denominators``.
 
 **In the pipeline** (Contract 2, run as the env's ``base_controller`` at the plant rate):
-:meth:`OracleLQController.attach` gives it the env's :class:`truck_env.sim.TruckSim`; at
+:meth:`OracleLQController.attach` gives it the env's :class:`truck_env.core.sim.TruckSim`; at
 every ``reset(mask)`` it plans the reset trucks' episodes from ``sim.specs`` and then replays
 the plan, ``U_m = U*_m − K_m (x_m − x*_m)`` with the state reconstructed exactly from the
 measurements (:func:`baselines.lqr.state_reconstruction`); the correction is zero to rounding
@@ -51,8 +51,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from truck_env.core.spec import EpisodeSpec, scaled_params
 
-from truck_env.episodes import EpisodeSpec, scaled_params
 from truck_env.physics.params import N_WHEELS, TruckParams
 from truck_env.physics.plant import N_STATE, discretise
 from truck_env.physics.roads import wheel_road_heights_m
@@ -129,7 +129,7 @@ def episode_inputs(spec: EpisodeSpec, params: TruckParams, control_dt_s: float,
                    force_limit_n: float) -> EpisodeInputs:
     """The inputs of the episode ``spec`` as the env samples them (road on the plant grid,
     flow, pose and jet on the control grid), with its sprung-mass scale applied."""
-    from truck_env.sim import plant_steps_per_control
+    from truck_env.core.sim import plant_steps_per_control
 
     params = scaled_params(params, spec.sprung_mass_scale)
     dt = params.sim.plant_dt_s
@@ -222,7 +222,7 @@ class OracleLQController(Controller):
         self.gains = gains
 
     def attach(self, sim: Any) -> None:
-        """Plan from ``sim.specs`` at every reset from now on (sim: truck_env.sim.TruckSim)."""
+        """Plan from ``sim.specs`` at every reset from now on (sim: truck_env.core.sim.TruckSim)."""
         if sim.n != self.n_envs:
             raise ValueError(f"oracle_lq built for {self.n_envs} trucks, sim has {sim.n}")
         if sim.actuator.lag_s != 0.0:

@@ -8,7 +8,7 @@ runs long enough to include the env's chunk refills and episode resets. Targets 
 vector env at N = 4096 >= 5,000,000 env-steps/s without base, >= 500,000 with MADRC.
 
 The vector env limits BLAS to one thread while it steps (its ``blas_threads=1`` default,
-truck_env.blas); ``--vector-blas-threads 0`` measures it with BLAS left alone.
+truck_env.core.blas); ``--vector-blas-threads 0`` measures it with BLAS left alone.
 ``--blas-threads`` sets OPENBLAS/OMP/MKL thread counts for the whole process before numpy is
 imported (the numbers printed say which setting was used).
 
@@ -156,7 +156,7 @@ def _ceilings(n_envs: int, repeats: int, blas_threads: int | None) -> None:
     import gymnasium as gym
     import numpy as np
 
-    from truck_env.blas import BlasThreads
+    from truck_env.core.blas import BlasThreads
 
     venv = gym.make_vec("FireTruckAttitude-v0", num_envs=n_envs,
                         vectorization_mode="vector_entry_point", blas_threads=blas_threads)

@@ -1,6 +1,6 @@
 """Baselines inside the env: base-controller path = bare closed loop = policy path.
 
-The env (truck_env.sim) runs a base controller at the plant rate; ControllerPolicy runs the
+The env (truck_env.core.sim) runs a base controller at the plant rate; ControllerPolicy runs the
 same controller as the agent at the control rate. With equal rates and zero residual the
 three paths must give the same trajectory (float32 observations aside).
 """

@@ -1,4 +1,4 @@
-"""Results do not depend on the BLAS thread count (truck_env.blas, issue 13 part 9).
+"""Results do not depend on the BLAS thread count (truck_env.core.blas, issue 13 part 9).
 
 The same episodes run in two fresh processes, one with ``OPENBLAS_NUM_THREADS=1`` and one
 with ``=2``: the vector env (``blas_threads=1``, the default, which also covers its

@@ -1,4 +1,4 @@
-"""The closed loop folded over a control step (truck_env.closed_fold) equals the exact path.
+"""The closed loop folded over a control step (truck_env.core.closed_fold) equals the exact path.
 
 Law checked: inside the fal functions' linear zones, and with no force saturated, the ADRC
 family is a linear map of (state, measurement), so n plant steps and n controller calls
@@ -13,7 +13,7 @@ import pytest
 
 import baselines
 import truck_env  # noqa: F401  (registers the env)
-from truck_env import sim_one
+from truck_env.core import sim_one
 from truck_env.physics.params import TruckParams
 from truck_env.physics.sensors import I_POSE, N_MEAS
 

@@ -13,8 +13,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 from test_env_support import ProportionalController
 
+from truck_env.core.reward import REWARD_TERMS
 from truck_env.physics.params import TruckParams, VehicleParams
-from truck_env.reward import REWARD_TERMS
 from truck_env.scenarios import SCENARIOS
 
 ENV_ID = "FireTruckAttitude-v0"
@@ -61,7 +61,7 @@ def test_registered_with_time_limit() -> None:
 def test_import_is_light_and_module_prefix_works() -> None:
     """`import truck_env` registers without importing the env, baselines or scipy users."""
     code = ("import sys, gymnasium as gym; import truck_env; "
-            "heavy = [m for m in ('truck_env.env', 'truck_env.sim', 'baselines') "
+            "heavy = [m for m in ('truck_env.env', 'truck_env.core.sim', 'baselines') "
             "if m in sys.modules]; assert not heavy, heavy; "
             "env = gym.make('truck_env:FireTruckAttitude-v0'); env.reset(seed=0); "
             "print('ok')")

@@ -14,11 +14,11 @@ from typing import Any
 import numpy as np
 import pytest
 
-from truck_env.checks import MAX_DESIRED_FORCE_N, NonFiniteError
+from truck_env.core.checks import MAX_DESIRED_FORCE_N, NonFiniteError
+from truck_env.core.steps import MAX_CHUNK_BYTES
 from truck_env.env import FireTruckAttitudeEnv
 from truck_env.physics.params import MIN_PLANT_DT_S
 from truck_env.physics.plant import MAX_PLANT_STEPS
-from truck_env.steps import MAX_CHUNK_BYTES
 from truck_env.vector_env import FireTruckAttitudeVectorEnv
 
 SHORT = {"scenario": "flat_jet", "scenario_kwargs": {"duration_s": 0.05}}

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from test_env_support import ProportionalController, ZeroController, reference_rollout
 
-from truck_env.fused import fold
+from truck_env.core.fused import fold
 from truck_env.physics.params import TruckParams
 from truck_env.physics.plant import N_DOF, discretise
 from truck_env.physics.roads import wheel_road_heights_m
@@ -228,9 +228,9 @@ def test_strokes_in_info_match_measurement_layout() -> None:
 
 def test_road_bank_interpolation_is_bit_identical_to_roads_heights() -> None:
     """The batched refill samples gridded roads exactly as their heights_m does."""
+    from truck_env.core.refill import RoadBank, road_heights
     from truck_env.physics.params import VehicleParams
     from truck_env.physics.roads import ISO8608Road, SineRoad, WhiteNoiseRoad
-    from truck_env.refill import RoadBank, road_heights
 
     vehicle = VehicleParams()
     roads = [WhiteNoiseRoad(seed=3, length_m=40.0), ISO8608Road(seed=4, length_m=60.0,

@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 
 import truck_env  # noqa: F401  (registers the env)
-from truck_env.blas import BlasThreads, _openblas
-from truck_env.fused import Layout, linear_road_fold
+from truck_env.core.blas import BlasThreads, _openblas
+from truck_env.core.fused import Layout, linear_road_fold
+from truck_env.core.refill import RoadBank
 from truck_env.physics.params import VehicleParams
 from truck_env.physics.roads import ISO8608Road, WhiteNoiseRoad, wheel_road_heights_m
-from truck_env.refill import RoadBank
 
 ENV_ID = "FireTruckAttitude-v0"
 
@@ -121,7 +121,7 @@ def test_control_linear_vector_single_parity_and_bad_value() -> None:
 @pytest.mark.parametrize("kw", [{}, {"base_controller": "madrc", "force_limit_n": 1500.0},
                                 {"base_controller": "adrc", "actuator_lag_s": 0.01}])
 def test_single_fast_path_equals_batched_core(kw: dict) -> None:
-    """The N = 1 fast path (truck_env.sim_one) = TruckSim.step at N = 1: same rewards, obs
+    """The N = 1 fast path (truck_env.core.sim_one) = TruckSim.step at N = 1: same rewards, obs
     and info, clipping, force saturation (small force limit) and termination included."""
     fast = gym.make(ENV_ID, scenario="bump_one_side", **kw).unwrapped
     slow = gym.make(ENV_ID, scenario="bump_one_side", **kw).unwrapped

@@ -246,7 +246,8 @@ def test_episode_inputs_reproduce_the_env_and_the_replay_the_plan() -> None:
 
 def test_flat_road_without_spray_needs_no_force() -> None:
     """From the env's spec of a flat road at zero flow the plan is exactly zero force."""
-    from truck_env.episodes import EpisodeSpec
+    from truck_env.core.spec import EpisodeSpec
+
     from truck_env.physics.profiles import PoseSchedule
 
     params = TruckParams()

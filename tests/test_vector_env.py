@@ -153,7 +153,7 @@ def test_rgb_array_render_of_every_sub_env() -> None:
     {"randomization": {}, "sensor_noise_std": [1e-3] * 31, "preview_distances_m": (1.0,)},
 ], ids=["plain", "lag_terminations", "randomized"])
 def test_large_n_narrow_product_equals_the_wide_fused_product(monkeypatch, extra: dict) -> None:
-    """The vector env's large-N path (narrow product + array ops, truck_env.lean) gives the
+    """The vector env's large-N path (narrow product + array ops, truck_env.core.lean) gives the
     single env's wide-product results: forced here at N = 3."""
     kw = {"scenario": "paper_random", "scenario_kwargs": {"duration_s": 0.3}, **extra}
     run_parity_mixed(3, 60, 11, dict(kw), [dict(kw)] * 3, monkeypatch)
@@ -170,10 +170,10 @@ def test_large_n_narrow_product_with_a_base_controller(monkeypatch) -> None:
 def run_parity_mixed(n: int, steps: int, seed: int, vec_kwargs: dict, single_kwargs: list,
                      monkeypatch) -> None:
     """Vector env with the narrow product (lean) vs single envs with the wide one."""
-    monkeypatch.setattr("truck_env.sim.LEAN_MIN_ENVS", 1)
+    monkeypatch.setattr("truck_env.core.sim.LEAN_MIN_ENVS", 1)
     venv = make_vec(n, **vec_kwargs)
     assert venv.unwrapped.sim.lean
-    monkeypatch.setattr("truck_env.sim.LEAN_MIN_ENVS", 10**9)
+    monkeypatch.setattr("truck_env.core.sim.LEAN_MIN_ENVS", 10**9)
     singles = [gym.make(ENV_ID, **kw) for kw in single_kwargs]
     assert not singles[0].unwrapped.sim.lean
     vo, _ = venv.reset(seed=seed)

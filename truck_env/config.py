@@ -29,15 +29,15 @@ Both envs take the same keyword arguments (unknown ones raise, naming them):
 ``include_base_force`` (True or False), ``preview_distances_m`` (at most 64 in [0, 100] m),
 ``preview_scale_m`` ([1e-4, 10] m): observation extras
 ``chunk_steps``      control steps of inputs precomputed per refill (None: automatic), an int
-                     in [1, 1e6] whose buffers fit ``truck_env.steps.MAX_CHUNK_BYTES`` (1 GiB)
+                     in [1, 1e6] whose buffers fit ``truck_env.core.steps.MAX_CHUNK_BYTES`` (1 GiB)
 ``road_sampling``    ``"plant"`` (default: road sampled under the wheels at every plant step)
                      or ``"control_linear"`` (opt-in, faster: sampled at the control-step
                      boundaries and linear in time in between, folded exactly into the
                      control map; an approximation of the road input, see
-                     ``truck_env.fused.ROAD_SAMPLINGS`` and tests/test_env_road_sampling.py)
+                     ``truck_env.core.fused.ROAD_SAMPLINGS`` and tests/test_env_road_sampling.py)
 ``action_layout``    ``"wheels"`` (default: 6 entries, one per strut) or ``"axle_pairs"`` (3,
                      one per axle, equal on left and right: no roll authority; see
-                     ``truck_env.physics.actuator.ACTION_LAYOUTS``)
+                     ``truck_env.spaces.ACTION_LAYOUTS``)
 ``render_mode``      None, "rgb_array" or "human"
 ==================== ============================================================================
 
@@ -56,16 +56,18 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from .core.fused import ROAD_SAMPLINGS
+from .core.observation import DEFAULT_PREVIEW_SCALE_M, ObservationConfig
+from .core.reward import RewardWeights
+from .core.steps import MAX_CHUNK_STEPS, plant_steps_per_control
+from .core.termination import TerminationLimits
 from .episodes import DomainRandomization
-from .fused import ROAD_SAMPLINGS
-from .observation import DEFAULT_PREVIEW_SCALE_M, ObservationConfig
 from .physics.actuator import (
     DEFAULT_FORCE_LIMIT_N,
     DEFAULT_RESIDUAL_SCALE,
     FORCE_LIMIT_RANGE_N,
     ActuatorParams,
     check_lag,
-    n_action,
 )
 from .physics.params import (
     MIN_PLANT_DT_S,
@@ -76,7 +78,6 @@ from .physics.params import (
     check_int,
 )
 from .physics.sensor_errors import IDEAL, SensorErrors
-from .reward import RewardWeights
 from .scenarios import (
     DEFAULT_SCENARIO,
     SCENARIOS,
@@ -84,8 +85,7 @@ from .scenarios import (
     coerce_dataclass,
     make_scenario,
 )
-from .steps import MAX_CHUNK_STEPS, plant_steps_per_control
-from .termination import TerminationLimits
+from .spaces import n_action
 
 RESET_OPTIONS = ("scenario", "scenario_kwargs", "road_seed", "randomization")
 RENDER_MODES = (None, "rgb_array", "human")

@@ -2,7 +2,7 @@
 
 Action ``Box(-1, 1, (6,), float32)``, one per strut in wheel order (front-left, front-right,
 middle-left, middle-right, rear-left, rear-right), or with ``action_layout="axle_pairs"``
-``Box(-1, 1, (3,))``, one per axle applied to both its struts (truck_env.physics.actuator):
+``Box(-1, 1, (3,))``, one per axle applied to both its struts (truck_env.spaces):
 
 * no base controller: force command ``U = force_limit_n · a`` (default limit 25 kN ≈ half the
   ≈49 kN static suspension load per wheel);
@@ -13,10 +13,10 @@ middle-left, middle-right, rear-left, rear-right), or with ``action_layout="axle
 Actions outside [-1, 1] are clipped (documented, counted per strut in ``info["n_clipped"]``,
 so an axle-pair entry counts twice); a non-finite action raises ``ValueError``, one that is not
 real numbers (bools, complex numbers, strings, None) ``TypeError``. A base controller's
-non-finite forces, or a non-finite state, raise :class:`truck_env.checks.NonFiniteError` (a
+non-finite forces, or a non-finite state, raise :class:`truck_env.core.checks.NonFiniteError` (a
 ``ValueError``): no step returns NaN; reset the env after one (the step was not completed).
-The observation is described in :mod:`truck_env.observation`, the reward in
-:mod:`truck_env.reward`, the keyword arguments and reset options in :mod:`truck_env.config`.
+The observation is described in :mod:`truck_env.core.observation`, the reward in
+:mod:`truck_env.core.reward`, the keyword arguments and reset options in :mod:`truck_env.config`.
 
 Episodes last the scenario's ``duration_s`` (10 s, i.e. 1000 steps at the default 10 ms
 control step, also registered as ``max_episode_steps``) and start at rest in the static
@@ -24,7 +24,7 @@ equilibrium for the road under the wheels and the initial jet. ``terminated`` wh
 limit is crossed; ``info["termination"]`` says which: ``"bump_stop"`` (|stroke| >
 ``vehicle.stroke_limit_m``), ``"wheel_lift"`` (a tyre load < 0), ``"rollover"`` (lateral
 load-transfer ratio ≥ 1 or |roll| > 6°); "" otherwise (limits and the set of enabled causes:
-``termination=`` kwarg, :class:`truck_env.termination.TerminationLimits`; ``{"enabled": ()}``
+``termination=`` kwarg, :class:`truck_env.core.termination.TerminationLimits`; ``{"enabled": ()}``
 runs every episode to its end). ``truncated`` at the end of the scenario. Note: at the
 nominal pose a steady 120 L/s jet alone deflects the front-left strut by ≈0.101 m of the
 ±0.15 m travel, so a passive truck on a rough road under the full jet can reach the stop.
@@ -42,45 +42,20 @@ from typing import Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 
-from .checks import as_real_array
 from .config import EnvConfig, build_config_checked, make_base_controller, parse_options
+from .core.checks import as_real_array
+from .core.sim import TruckSim
+from .core.sim_one import info_one, step_one
 from .episodes import sample_episode
-from .observation import observation_space
-from .physics.actuator import n_action, per_wheel
 from .render_snapshot import RENDER_AHEAD_M
-from .sim import TruckSim
-from .sim_one import info_one, step_one
-
-
-def action_space(layout: str) -> spaces.Box:
-    """A new Box(-1, 1, (6,)) or, for ``"axle_pairs"``, Box(-1, 1, (3,))
-    (truck_env.physics.actuator); new per env, so that seeding one env's action space leaves the
-    others alone."""
-    return spaces.Box(-1.0, 1.0, (n_action(layout),), dtype=np.float32)
-
-
-def check_action(action: Any, n_envs: int | None = None, layout: str = "wheels"
-                 ) -> tuple[np.ndarray, bool]:
-    """(float64 (N, 6) per-strut action, whether any entry lies outside [-1, 1]); non-finite
-    values or a wrong shape (for the layout) raise ValueError."""
-    a = as_real_array("action", action)
-    n = n_action(layout)
-    want = (n,) if n_envs is None else (n_envs, n)
-    if a.shape != want:
-        raise ValueError(f"action has shape {a.shape}; expected {want}")
-    biggest = float(np.abs(a).max())  # NaN propagates, inf stays inf
-    if not math.isfinite(biggest):
-        raise ValueError(f"action must be finite, got {action!r}")
-    a = per_wheel(a, layout)
-    return (a[None] if n_envs is None else a), biggest > 1.0
+from .spaces import action_space, observation_space, per_wheel
 
 
 def make_sim(config: EnvConfig, n_envs: int, max_episode_steps: int | None = None,
              single: bool = False) -> TruckSim:
     """The batched core for a config (shared by the single and the vector env); ``single``:
-    for the single env (its N = 1 fast path, truck_env.sim_one)."""
+    for the single env (its N = 1 fast path, truck_env.core.sim_one)."""
     dr = config.randomization
     return TruckSim(config.params, n_envs, config.control_dt_s, config.actuator,
                     config.reward_weights, config.termination, config.observation,
@@ -220,4 +195,4 @@ class FireTruckAttitudeEnv(gym.Env):
             self._figure = None
 
 
-__all__ = ["FireTruckAttitudeEnv", "action_space", "check_action", "make_sim"]
+__all__ = ["FireTruckAttitudeEnv", "lookahead_m", "make_sim"]

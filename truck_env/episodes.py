@@ -2,9 +2,9 @@
 
 :func:`sample_episode` turns a :class:`truck_env.scenarios.Scenario`, with the env's seeded
 generator and an optional :class:`DomainRandomization`, into a concrete :class:`EpisodeSpec`
-(the road object with its seed, the speed, the profiles, the mass scale, the actuator lag and
-the sensor error scales). Everything random is drawn from that one generator, in a fixed
-documented order, so a seed fixes the episode.
+(:mod:`truck_env.core.spec`: the road object with its seed, the speed, the profiles, the mass scale,
+the actuator lag and the sensor error scales). Everything random is drawn from that one
+generator, in a fixed documented order, so a seed fixes the episode.
 """
 
 from __future__ import annotations
@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from .core.spec import EpisodeSpec
 from .physics.actuator import MIN_LAG_S, check_lag
 from .physics.params import TruckParams, _check_range
 from .physics.profiles import ConstantFlow, FlowProfile, HoldAngle, PoseSchedule
@@ -131,30 +132,6 @@ class DomainRandomization:
         return None if value is None else coerce_dataclass(cls, value, "randomization")
 
 
-@dataclass(frozen=True)
-class EpisodeSpec:
-    """Everything one truck's episode needs, concrete (no randomness left)."""
-
-    scenario: str
-    road: Any
-    road_seed: int | None
-    speed_m_s: float
-    start_distance_m: float
-    flow: FlowProfile
-    flow_scale: float
-    """The flow is ``flow_scale · flow(t)`` [L/s]."""
-    pose: PoseSchedule
-    duration_s: float
-    sprung_mass_scale: float
-    noise_seed: int
-    actuator_lag_s: float | None = None
-    """The servo lag of this episode [s]; None: the env's ``actuator_lag_s``."""
-    sensor_noise_scale: float = 1.0
-    sensor_bias_scale: float = 1.0
-    sensor_delay_steps: int | None = None
-    """None: the env's ``sensors.delay_steps``."""
-
-
 def _max_flow(flow: FlowProfile) -> float:
     return float(flow.flow_lps if isinstance(flow, ConstantFlow) else flow.max_flow_lps)
 
@@ -215,14 +192,3 @@ def sample_episode(scenario: Scenario, params: TruckParams, rng: np.random.Gener
             extra["sensor_delay_steps"] = int(rng.integers(lo, hi + 1))
     return EpisodeSpec(scenario.name, road, seed, speed_m_s, scenario.start_distance_m, flow,
                        scale, pose, scenario.duration_s, mass_scale, noise_seed, **extra)
-
-
-def scaled_params(params: TruckParams, sprung_mass_scale: float) -> TruckParams:
-    """Params with chassis and boom masses and the body inertias scaled by one factor."""
-    if sprung_mass_scale == 1.0:
-        return params
-    v, s = params.vehicle, sprung_mass_scale
-    vehicle = replace(v, chassis_mass_kg=v.chassis_mass_kg * s, boom_mass_kg=v.boom_mass_kg * s,
-                      pitch_inertia_kgm2=v.pitch_inertia_kgm2 * s,
-                      roll_inertia_kgm2=v.roll_inertia_kgm2 * s)
-    return params.with_changes(vehicle=vehicle)

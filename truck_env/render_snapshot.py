@@ -18,7 +18,8 @@ RENDER_POINTS = 64
 
 
 def snapshot(sim: Any, i: int) -> dict[str, Any]:
-    """Truck ``i`` of a :class:`truck_env.sim.TruckSim` as the renderer's snapshot dict (SI)."""
+    """Truck ``i`` of a :class:`truck_env.core.sim.TruckSim` as the renderer's snapshot dict
+    (SI)."""
     spec = sim.specs[i]
     if spec is None:
         raise RuntimeError("snapshot: the truck has not been reset yet")

@@ -15,9 +15,9 @@
 * ``info`` is a Gymnasium vector info dict: every Contract 4 key holds an array over the
   sub-envs (fresh copies) with its ``"_key"`` mask (all True, one shared read-only array:
   every sub-env reports every key every step).
-* Large N: from ``truck_env.lean.LEAN_MIN_ENVS`` trucks the core uses its narrow product.
+* Large N: from ``truck_env.core.lean.LEAN_MIN_ENVS`` trucks the core uses its narrow product.
 * ``blas_threads`` (default 1): BLAS threads while the env steps and resets
-  (:class:`truck_env.blas.BlasThreads`, restored afterwards; None leaves BLAS alone).
+  (:class:`truck_env.core.blas.BlasThreads`, restored afterwards; None leaves BLAS alone).
   Multi-threaded BLAS made the N = 64 … 4096 steps 2–10× slower on a busy 2-core machine
   (experiments/bench_env.py). Where the limiter cannot act (no OpenBLAS found, no
   threadpoolctl) set ``OPENBLAS_NUM_THREADS=1`` before starting Python.
@@ -35,15 +35,15 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from .blas import BlasThreads
 from .config import build_config_checked, parse_options
-from .env import action_space, check_action, lookahead_m, make_sim
+from .core.blas import BlasThreads
+from .env import lookahead_m, make_sim
 from .episodes import sample_episode
-from .observation import observation_space
 from .physics.params import check_int
+from .spaces import action_space, check_action, observation_space
 
 MAX_ENVS = 10**7
-"""Most sub-envs (the chunk's memory budget, truck_env.steps, usually binds first)."""
+"""Most sub-envs (the chunk's memory budget, truck_env.core.steps, usually binds first)."""
 
 
 def _with_masks(info: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:

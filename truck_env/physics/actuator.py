@@ -1,7 +1,7 @@
 """Hydraulic suspension actuators: force limit, residual scaling and the servo's first-order lag.
 
-The env's action a ∈ [-1, 1]^6 (or one entry per axle pair, :data:`ACTION_LAYOUTS`) is scaled
-to a force command in newtons:
+The env's action a ∈ [-1, 1]^6 (per strut, :func:`truck_env.spaces.per_wheel`) is scaled to a
+force command in newtons:
 
 * without a base controller: ``U_cmd = force_limit_n · a``;
 * with a base controller: ``U_cmd = sat(U_base + residual_scale · force_limit_n · a)``,
@@ -21,12 +21,6 @@ import numpy as np
 from .params import N_WHEELS, _check_range, _set_range
 from .plant import N_STATE, StateSpace
 
-ACTION_LAYOUTS = ("wheels", "axle_pairs")
-"""How the action maps to the 6 struts: ``"wheels"`` one entry per strut (6, the default);
-``"axle_pairs"`` one entry per axle (3: front, middle, rear) applied equally to its left and
-right strut. The pairs cannot roll the truck: on a left-right symmetric truck (boom on the
-centre line) the roll response is exactly the base controller's, whatever the action."""
-
 
 def check_lag(owner: str, name: str, value: object) -> float:
     """A servo lag [s]: 0 or in [MIN_LAG_S, MAX_LAG_S] (ValueError / TypeError naming it)."""
@@ -35,18 +29,6 @@ def check_lag(owner: str, name: str, value: object) -> float:
         raise ValueError(f"{owner}.{name} = {value!r} s is outside the allowed values: 0 (no "
                          f"lag) or [{MIN_LAG_S}, {MAX_LAG_S}] s")
     return v
-
-
-def n_action(layout: str) -> int:
-    """Action entries of a layout (6 or 3); ValueError names the allowed layouts."""
-    if not isinstance(layout, str) or layout not in ACTION_LAYOUTS:
-        raise ValueError(f"action_layout = {layout!r}; allowed: {ACTION_LAYOUTS}")
-    return N_WHEELS if layout == "wheels" else N_WHEELS // 2
-
-
-def per_wheel(action: np.ndarray, layout: str) -> np.ndarray:
-    """The (…, 6) per-strut action of a (…, n_action(layout)) action (a copy for pairs)."""
-    return action if layout == "wheels" else np.repeat(action, 2, axis=-1)
 
 
 DEFAULT_FORCE_LIMIT_N = 25_000.0

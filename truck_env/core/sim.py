@@ -5,13 +5,13 @@ give the same trajectories by construction. The core composes the physics module
 no physics of its own:
 
 * plant + actuator lag + sensors + tyre loads + reward features + limit margins: ONE fused
-  matrix product per control step (:mod:`truck_env.fused`), or one per plant step when a base
+  matrix product per control step (:mod:`truck_env.core.fused`), or one per plant step when a base
   controller runs at the plant rate (Contract 2); from ``LEAN_MIN_ENVS`` trucks on, the product
-  keeps only the state and linear-measurement columns and :mod:`truck_env.lean` fills in the
+  keeps only the state and linear-measurement columns and :mod:`truck_env.core.lean` fills in the
   rest with array operations (fewer flops at large N);
 * road heights under the wheels (:mod:`truck_env.physics.roads`) on the plant-step grid, the flow
   and pose profiles and the jet's generalised force (:mod:`truck_env.physics.spray`) on the
-  control-step grid, precomputed for all trucks together (:mod:`truck_env.refill`) in chunks of
+  control-step grid, precomputed for all trucks together (:mod:`truck_env.core.refill`) in chunks of
   ``chunk_steps`` control steps (default :func:`auto_chunk_steps`). Memory, float64: the
   chunk ``chunk_steps·N·(6n + 17)`` (+ 31 with noise, + 2P with preview), 48 · 4096 · 77 · 8 B
   ≈ 121 MB at N = 4096, n = 10; the random roads' grids ``N·2·n_points``, ≈ 150 MB at
@@ -22,7 +22,7 @@ no physics of its own:
   (``fused.linear_road_fold``; 2 samples per wheel and step instead of n, a smaller product);
   with a base controller the plant-rate samples are interpolated from the same two;
 * reward terms and termination codes from the fused outputs;
-* the single env (N = 1, wide product) steps through :mod:`truck_env.sim_one`: the same maps
+* the single env (N = 1, wide product) steps through :mod:`truck_env.core.sim_one`: the same maps
   with one 1-D product and the small derived quantities in plain Python.
 
 Time grid: control step k covers t ∈ [kT, (k+1)T); plant sub-step j samples the road at
@@ -42,23 +42,22 @@ from typing import Any
 
 import numpy as np
 
-from .checks import MAX_FORCE_SQ, checked_forces, non_finite_forces, non_finite_state
-from .episodes import EpisodeSpec, scaled_params
-from .fused import N_SIG, ROAD_SAMPLINGS, Layout, OutputSpec, PlantMaps, term_aggregator
-from .lean import LEAN_MIN_ENVS, LeanCompleter
-from .observation import ObservationConfig
-from .physics.actuator import ActuatorParams
-from .physics.params import N_WHEELS, TruckParams, check_int
-from .physics.plant import N_JET, N_STATE
-from .physics.profiles import HoldAngle
-from .physics.roads import wheel_road_heights_m
-from .physics.sensor_errors import IDEAL, SensorErrors
-from .physics.sensors import (
+from ..physics.actuator import ActuatorParams
+from ..physics.params import N_WHEELS, TruckParams, check_int
+from ..physics.plant import N_JET, N_STATE
+from ..physics.profiles import HoldAngle
+from ..physics.roads import wheel_road_heights_m
+from ..physics.sensor_errors import IDEAL, SensorErrors
+from ..physics.sensors import (
     MEAS_SCALE,
     N_LINEAR,
     N_MEAS,
 )
-from .physics.spray import jet_lever_arms
+from ..physics.spray import jet_lever_arms
+from .checks import MAX_FORCE_SQ, checked_forces, non_finite_forces, non_finite_state
+from .fused import N_SIG, ROAD_SAMPLINGS, Layout, OutputSpec, PlantMaps, term_aggregator
+from .lean import LEAN_MIN_ENVS, LeanCompleter
+from .observation import ObservationConfig
 from .refill import (
     JetPlan,
     RoadBank,
@@ -70,6 +69,7 @@ from .sensor_chain import SensorChain
 from .sim_fill import fill_many, preview, signals
 from .sim_info import info_batch, info_row
 from .sim_one import OneTruck
+from .spec import EpisodeSpec, scaled_params
 from .steps import (
     MAX_CHUNK_STEPS,
     auto_chunk_steps,
@@ -88,7 +88,7 @@ class TruckSim:
     After :meth:`reset_trucks` or :meth:`step`, ``out`` (N, ·) holds the fused outputs (a
     fresh array every step, never written afterwards), ``obs`` the observations, ``terms``
     the reward terms and reward, ``code`` the termination codes. ``single=True`` (the single
-    env, N = 1) adds the fast path :mod:`truck_env.sim_one` (``self.one``).
+    env, N = 1) adds the fast path :mod:`truck_env.core.sim_one` (``self.one``).
     """
 
     def __init__(self, params: TruckParams, n_envs: int, control_dt_s: float,
@@ -182,14 +182,14 @@ class TruckSim:
         self._any_code = False
         self._any_clipped = False
         self._make_views()
-        # the single env's fast path (truck_env.sim_one): N = 1 with the wide product
+        # the single env's fast path (truck_env.core.sim_one): N = 1 with the wide product
         fast = self.sensors is None and not self._ctrl_preview.size
         self.one = OneTruck(self) if single and self.n == 1 and not self.lean and fast else None
         self._last_terms: list[float] = [0.0] * (len(REWARD_TERMS) + 1)
 
     def _floats_per_step(self, single: bool, controlled: bool, n_preview: int) -> int:
         """Floats per truck and control step of the chunk's buffers (steps.chunk_steps_for):
-        the inputs and preview, and the single env's per-slot products (truck_env.sim_one;
+        the inputs and preview, and the single env's per-slot products (truck_env.core.sim_one;
         the folded loop's columns bounded by 15 margins per plant step)."""
         lay = self.lay_c
         n = lay.n_in - lay.ext.start + 2 * n_preview

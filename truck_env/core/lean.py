@@ -1,7 +1,7 @@
 """The core's large-N evaluation: a narrow product, the derived outputs by array operations.
 
 At small N the per-call overhead dominates and one wide fused product
-(:mod:`truck_env.fused`) that also yields the tyre loads, reward features and limit margins is
+(:mod:`truck_env.core.fused`) that also yields the tyre loads, reward features and limit margins is
 fastest. At large N the arithmetic dominates: most of those columns are copies or simple
 affine functions of others, so the core multiplies only by the ``[x⁺ | linear measurement]``
 columns of the same map and fills in the rest here with the same formulas (equal to the wide
@@ -14,16 +14,16 @@ import math
 
 import numpy as np
 
+from ..physics.params import N_WHEELS
+from ..physics.sensors import I_ROLL, I_STROKE, N_LINEAR
 from .fused import Layout, OutputSpec
-from .physics.params import N_WHEELS
-from .physics.sensors import I_ROLL, I_STROKE, N_LINEAR
 
 LEAN_MIN_ENVS = 128
 """From this many trucks on the core uses the narrow product (measured crossover, 2 cores)."""
 
 
 class LeanCompleter:
-    """Builds the full output row layout of :class:`truck_env.fused.Layout` from the narrow
+    """Builds the full output row layout of :class:`truck_env.core.fused.Layout` from the narrow
     product ``[x⁺ | linear measurement]``."""
 
     def __init__(self, lay: Layout, spec: OutputSpec, kt: np.ndarray) -> None:

@@ -12,8 +12,8 @@ features and limit checks in ONE matrix product per step (rows are trucks)::
 * Everything in ``out`` is linear (affine through the constant 1) in the inputs: the state
   and measurement by the exact ZOH plant folded over the step (:mod:`truck_env.physics.plant`), the
   tyre load ``static − k_t (z_w − z_r)`` (plant.tyre_forces_n), the features whose squares
-  are the reward terms (:mod:`truck_env.reward`), and margins that are all < 0 while no
-  physical limit is crossed (:mod:`truck_env.termination`).
+  are the reward terms (:mod:`truck_env.core.reward`), and margins that are all < 0 while no
+  physical limit is crossed (:mod:`truck_env.core.termination`).
 
 Nothing here adds physics; it only composes the core's matrices.
 """
@@ -26,9 +26,9 @@ from typing import Any
 
 import numpy as np
 
-from .physics.actuator import with_lag
-from .physics.params import N_WHEELS, TruckParams
-from .physics.plant import (
+from ..physics.actuator import with_lag
+from ..physics.params import N_WHEELS, TruckParams
+from ..physics.plant import (
     N_DOF,
     N_JET,
     N_STATE,
@@ -39,7 +39,7 @@ from .physics.plant import (
     static_equilibrium,
     stiffness_matrix,
 )
-from .physics.sensors import I_ROLL, I_STROKE, N_LINEAR, N_MEAS, SensorModel
+from ..physics.sensors import I_ROLL, I_STROKE, N_LINEAR, N_MEAS, SensorModel
 from .reward import REWARD_TERMS, RewardWeights
 from .termination import TerminationLimits
 

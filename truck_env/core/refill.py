@@ -20,9 +20,9 @@ from typing import Any
 
 import numpy as np
 
-from .physics.params import N_WHEELS, VehicleParams
-from .physics.roads import FlatRoad, wheel_distances_m, wheel_road_heights_m
-from .physics.spray import BoomPose, jet_lever_arms, jet_reaction_force_n
+from ..physics.params import N_WHEELS, VehicleParams
+from ..physics.roads import FlatRoad, wheel_distances_m, wheel_road_heights_m
+from ..physics.spray import BoomPose, jet_lever_arms, jet_reaction_force_n
 
 BLOCK_SAMPLES = 65_536
 """Road samples interpolated per block (~0.5 MB per temporary: stays in cache)."""

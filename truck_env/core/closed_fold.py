@@ -9,7 +9,7 @@ control step compose into ONE affine map of::
 
 (plant state, controller state, the measurement the first call reads, the residual force [N]
 held over the step, and each plant step's exogenous input E_j = [w | road_j | sig_j | 1] of the
-plant map), whose outputs are the usual output row (:mod:`truck_env.fused`), the controller's
+plant map), whose outputs are the usual output row (:mod:`truck_env.core.fused`), the controller's
 next state and *validity margins*: every fal argument over its δ and every force over the
 limit, at every plant step. The step is taken from the map when all margins are within ±1;
 otherwise the caller runs the exact plant-rate path from the same start. Both give the same
@@ -25,10 +25,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..physics.params import N_WHEELS
+from ..physics.plant import N_JET
+from ..physics.sensors import N_MEAS
 from .fused import N_SIG, Layout
-from .physics.params import N_WHEELS
-from .physics.plant import N_JET
-from .physics.sensors import N_MEAS
 
 N_EXO = N_JET + N_WHEELS + N_SIG + 1
 """Exogenous rows of the plant map per plant step: [w (3) | road (6) | sig (6) | 1]."""

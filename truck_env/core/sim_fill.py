@@ -1,8 +1,8 @@
 """The batched core's refills: precomputed road, jet, pose and preview inputs.
 
-Functions of a :class:`truck_env.sim.TruckSim` (its buffers ``ext_buf``, ``prev_buf``), split
-from :mod:`truck_env.sim` to keep that module about stepping; the
-batched arithmetic itself is in :mod:`truck_env.refill`.
+Functions of a :class:`truck_env.core.sim.TruckSim` (its buffers ``ext_buf``, ``prev_buf``), split
+from :mod:`truck_env.core.sim` to keep that module about stepping; the
+batched arithmetic itself is in :mod:`truck_env.core.refill`.
 """
 
 from __future__ import annotations
@@ -11,9 +11,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..physics.params import N_WHEELS
+from ..physics.plant import N_JET
 from .fused import N_SIG
-from .physics.params import N_WHEELS
-from .physics.plant import N_JET
 from .refill import JetPlan, jet_signals, preview_heights, road_heights
 
 if TYPE_CHECKING:
@@ -43,7 +43,7 @@ def preview(sim: TruckSim, idx: np.ndarray, t_s: np.ndarray) -> np.ndarray:
 
 def fill_many(sim: TruckSim, idx: np.ndarray, slot0: int, k_start: np.ndarray) -> None:
     """Precompute trucks' inputs for steps k_start, k_start+1, … into slots slot0 … K−1
-    (all trucks together: see :mod:`truck_env.refill`)."""
+    (all trucks together: see :mod:`truck_env.core.refill`)."""
     m = sim.k_chunk - slot0
     if m <= 0 or len(idx) == 0:
         return

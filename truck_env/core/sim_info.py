@@ -1,4 +1,4 @@
-"""Contract 4 ``info`` of the batched core (:class:`truck_env.sim.TruckSim`), SI units."""
+"""Contract 4 ``info`` of the batched core (:class:`truck_env.core.sim.TruckSim`), SI units."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .physics.sensors import (
+from ..physics.sensors import (
     I_ACTUATOR,
     I_FLOW,
     I_JET_FORCE,

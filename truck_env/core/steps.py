@@ -4,7 +4,7 @@
   1 <= n <= :data:`truck_env.physics.plant.MAX_PLANT_STEPS`; building the maps, folding them and the
   single env's per-plant-step buffers all grow with n (at n = 10,000 one make took 10.8 s).
 * The chunk: inputs of ``chunk_steps`` control steps are precomputed for all trucks at once
-  (:mod:`truck_env.refill`); :func:`chunk_steps_for` picks or checks that length against
+  (:mod:`truck_env.core.refill`); :func:`chunk_steps_for` picks or checks that length against
   :data:`MAX_CHUNK_BYTES`, so that a large ``chunk_steps`` or ``num_envs`` is refused with an
   error before anything is allocated.
 """
@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import math
 
-from .physics.params import _check_range
-from .physics.plant import MAX_PLANT_STEPS
+from ..physics.params import _check_range
+from ..physics.plant import MAX_PLANT_STEPS
 
 MAX_CHUNK_STEPS = 1_000_000
 """Largest ``chunk_steps`` accepted at all (the memory bound below usually binds first)."""
@@ -61,14 +61,15 @@ def chunk_steps_for(chunk_steps: int | None, n_envs: int, floats_per_truck_step:
         if fits < 1:
             raise ValueError(f"num_envs = {n_envs} trucks need {per_step / 2**20:.1f} MiB of "
                              "precomputed inputs per control step; the chunk budget of "
-                             f"{MAX_CHUNK_BYTES / 2**30:g} GiB (truck_env.steps.MAX_CHUNK_BYTES)"
-                             f" allows at most {MAX_CHUNK_BYTES // (per_step // n_envs)} trucks")
+                             f"{MAX_CHUNK_BYTES / 2**30:g} GiB "
+                             "(truck_env.core.steps.MAX_CHUNK_BYTES) allows at most "
+                             f"{MAX_CHUNK_BYTES // (per_step // n_envs)} trucks")
         return int(min(auto_chunk_steps(n_envs), fits))
     if chunk_steps > fits:
         raise ValueError(f"chunk_steps = {chunk_steps} needs {chunk_steps * per_step / 2**30:.2f} "
                          f"GiB for {n_envs} truck(s); allowed at most {max(fits, 0)} control "
                          f"steps (the chunk budget of {MAX_CHUNK_BYTES / 2**30:g} GiB, "
-                         "truck_env.steps.MAX_CHUNK_BYTES)")
+                         "truck_env.core.steps.MAX_CHUNK_BYTES)")
     return chunk_steps
 
 

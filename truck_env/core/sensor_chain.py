@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .physics.sensor_errors import SensorErrors, quantize
-from .physics.sensors import N_MEAS
+from ..physics.sensor_errors import SensorErrors, quantize
+from ..physics.sensors import N_MEAS
 
 NOISE_BUDGET_FLOATS = 8_000_000
 """Noise samples kept ahead for all trucks together (64 MB of float64)."""

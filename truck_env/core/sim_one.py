@@ -1,10 +1,10 @@
-"""The single env's hot path: :class:`truck_env.sim.TruckSim` at N = 1 with few numpy calls.
+"""The single env's hot path: :class:`truck_env.core.sim.TruckSim` at N = 1 with few numpy calls.
 
 Same maps and inputs as ``TruckSim.step`` (the vector path), but with 1-D products and the
 small derived quantities (reward terms, limit check, ``info`` scalars) in plain Python: at
 N = 1 each numpy call costs ~1 µs, more than the arithmetic. The exogenous part of each map
 (road, jet, pose) is multiplied out once per refill (:meth:`OneTruck.prefold`); with a base
-controller a control step is taken from the folded closed loop (:mod:`truck_env.closed_fold`)
+controller a control step is taken from the folded closed loop (:mod:`truck_env.core.closed_fold`)
 when valid. Results equal the batched path to floating-point rounding (~1e-14 relative: the
 sums run in another order); tests compare the two.
 
@@ -19,12 +19,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .checks import MAX_FORCE_SQ, checked_forces, non_finite_forces, non_finite_state
-from .closed_fold import FoldedLoop, fold_closed_loop
-from .fused import N_SIG
-from .physics.params import N_WHEELS
-from .physics.plant import N_JET
-from .physics.sensors import (
+from ..physics.params import N_WHEELS
+from ..physics.plant import N_JET
+from ..physics.sensors import (
     I_ACTUATOR,
     I_FLOW,
     I_JET_FORCE,
@@ -35,6 +32,9 @@ from .physics.sensors import (
     MEAS_SCALE,
     N_MEAS,
 )
+from .checks import MAX_FORCE_SQ, checked_forces, non_finite_forces, non_finite_state
+from .closed_fold import FoldedLoop, fold_closed_loop
+from .fused import N_SIG
 from .termination import TERMINATIONS
 
 if TYPE_CHECKING:
@@ -73,7 +73,7 @@ class OneTruck:
         self.inp_xub = np.zeros(self.s + 2 * N_WHEELS)  # [x | u | base] of the plain map
         self.width = self.s + N_MEAS  # [x⁺ | meas]: what an intermediate plant step yields
         self.rows = (np.zeros(self.width), np.zeros(self.width))  # substeps_one's work rows
-        # the closed loop folded over a control step (truck_env.closed_fold), when the base
+        # the closed loop folded over a control step (truck_env.core.closed_fold), when the base
         # controller offers a zone-linear model and the pose is held over the chunk
         self.fold: FoldedLoop | None = None
         self.folds: dict[tuple, FoldedLoop] = {}  # by (pose, map): poses repeat over resets
@@ -270,7 +270,7 @@ def _summed_plant_map(sim: TruckSim) -> np.ndarray:
 
 
 def folded_one(sim: TruckSim, a: np.ndarray) -> list[float] | None:
-    """The control step from the folded closed loop (:mod:`truck_env.closed_fold`) if all
+    """The control step from the folded closed loop (:mod:`truck_env.core.closed_fold`) if all
     its margins are within ±1: then sets ``sim.out`` and the controller's state and returns
     the output as a list; otherwise None and nothing changed (the caller runs the exact
     path)."""
