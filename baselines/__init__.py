@@ -3,6 +3,8 @@ preview-LQR; and the clairvoyant reference ``OracleLQController`` (not causal).
 
 Each registered one is a plant-rate :class:`Controller` (``make_controller``) and, wrapped in
 :class:`ControllerPolicy`, an SB3-style policy. See :mod:`baselines.registry` for the list.
+Importing the package registers the names with the env (:mod:`truck_env.controllers`), which
+accepts them as ``base_controller``.
 """
 
 from .adrc import ADRCController, adrc_step, allocation_matrix, design_inertias, input_matrix
@@ -19,7 +21,10 @@ from .registry import (
     PREVIEW_CONTROLLERS,
     default_gains,
     make_controller,
+    register_all,
 )
+
+register_all()
 
 __all__ = [
     "CONTROLLERS",

@@ -28,8 +28,10 @@ registered: it is built and attached to an env explicitly (its name says oracle)
 
 from __future__ import annotations
 
+from functools import partial
 from typing import Any
 
+from truck_env.controllers import register_controller
 from truck_env.physics.params import TruckParams
 
 from .adrc import ADRCController
@@ -91,3 +93,12 @@ def make_controller(name: str, params: TruckParams, dt_s: float, n_envs: int = 1
         return PreviewLQRController(params, dt_s, n_envs, gains=g, name=name)
     return LQRController(params, dt_s, n_envs, gains=g, feedforward=name == "lqr_ff",
                          name=name)
+
+
+def register_all() -> None:
+    """Register every :data:`CONTROLLERS` name with truck_env (:mod:`truck_env.controllers`),
+    so that the env accepts it as ``base_controller``; ``baselines/__init__.py`` calls it, and
+    the ``truck_env.controllers`` entry point imports ``baselines`` when truck_env meets a name
+    it does not know yet."""
+    for name in CONTROLLERS:
+        register_controller(name, partial(make_controller, name))

@@ -6,10 +6,10 @@ Both envs take the same keyword arguments (unknown ones raise, naming them):
 ``scenario``         name in :data:`truck_env.scenarios.SCENARIOS` or a ``Scenario`` (default
                      ``"paper_random"``); ``scenario_kwargs`` its factory's arguments
 ``randomization``    ``DomainRandomization``, a dict of its fields, or None (default)
-``base_controller``  None (action = forces), a ``baselines.CONTROLLERS`` name, or an object
-                     with ``reset(mask)`` / ``compute(meas) -> forces`` (Contract 2) built for
-                     the env's number of trucks; ``controller_kwargs`` go to
-                     ``baselines.make_controller``
+``base_controller``  None (action = forces), a registered name (:mod:`truck_env.controllers`:
+                     every ``baselines.CONTROLLERS`` name), or an object with ``reset(mask)`` /
+                     ``compute(meas) -> forces`` (Contract 2) built for the env's number of
+                     trucks; ``controller_kwargs`` go to the name's factory
 ``control_dt_s``     control step [s] in (0, 1], default 0.01; a whole number k of plant
                      steps, 1 <= k <= ``truck_env.physics.plant.MAX_PLANT_STEPS`` (200)
 ``plant_dt_s``       plant step [s] in [1e-5, 0.01] and short enough for the wheel hop
@@ -56,6 +56,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from .controllers import make_controller
 from .core.fused import ROAD_SAMPLINGS
 from .core.observation import DEFAULT_PREVIEW_SCALE_M, ObservationConfig
 from .core.reward import RewardWeights
@@ -229,18 +230,13 @@ def _named(name: str, build: Any, **kwargs: Any) -> Any:
 
 
 def make_base_controller(config: EnvConfig, n_envs: int) -> Any:
-    """Resolve ``base_controller``: a baselines name (imported lazily here) or the object."""
+    """Resolve ``base_controller``: a registered name (:mod:`truck_env.controllers`) or the
+    object itself."""
     ctrl = config.base_controller
     if ctrl is None or not isinstance(ctrl, str):
         return ctrl
-    import baselines  # lazy: truck_env must not import baselines at import time
-
-    names = tuple(getattr(baselines, "CONTROLLERS", ()))
-    if ctrl not in names:
-        raise ValueError(f"base_controller = {ctrl!r}; allowed: None, an object, or one of "
-                         f"{names}")
-    return baselines.make_controller(ctrl, config.params, dt_s=config.params.sim.plant_dt_s,
-                                     n_envs=n_envs, **dict(config.controller_kwargs))
+    return make_controller(ctrl, config.params, config.params.sim.plant_dt_s, n_envs,
+                           **dict(config.controller_kwargs))
 
 
 @dataclass(frozen=True)
