@@ -22,6 +22,9 @@ no physics of its own:
   (``fused.linear_road_fold``; 2 samples per wheel and step instead of n, a smaller product);
   with a base controller the plant-rate samples are interpolated from the same two;
 * reward terms and termination codes from the fused outputs;
+* with a base controller or imperfect sensors, n plant-rate products per control step
+  (:mod:`truck_env.core.sim_plant`); resets in :mod:`truck_env.core.sim_reset`, refills in
+  :mod:`truck_env.core.sim_fill`, info dicts in :mod:`truck_env.core.sim_info`;
 * the single env (N = 1, wide product) steps through :mod:`truck_env.core.sim_one`: the same maps
   with one 1-D product and the small derived quantities in plain Python.
 
@@ -37,7 +40,6 @@ control step the new ones, exactly what the observation then reports.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -45,31 +47,28 @@ import numpy as np
 from ..physics.actuator import ActuatorParams
 from ..physics.params import N_WHEELS, TruckParams, check_int
 from ..physics.plant import N_JET, N_STATE
-from ..physics.profiles import HoldAngle
-from ..physics.roads import wheel_road_heights_m
 from ..physics.sensor_errors import IDEAL, SensorErrors
 from ..physics.sensors import (
     MEAS_SCALE,
     N_LINEAR,
     N_MEAS,
 )
-from ..physics.spray import jet_lever_arms
-from .checks import MAX_FORCE_SQ, checked_forces, non_finite_forces, non_finite_state
+from .checks import non_finite_state
 from .fused import N_SIG, ROAD_SAMPLINGS, Layout, OutputSpec, PlantMaps, term_aggregator
 from .lean import LEAN_MIN_ENVS, LeanCompleter
 from .observation import ObservationConfig
 from .refill import (
     JetPlan,
     RoadBank,
-    is_gridded,
-    preview_heights,
 )
 from .reward import REWARD_TERMS, RewardWeights
 from .sensor_chain import SensorChain
 from .sim_fill import fill_many, preview, signals
 from .sim_info import info_batch, info_row
 from .sim_one import OneTruck
-from .spec import EpisodeSpec, scaled_params
+from .sim_plant import substeps
+from .sim_reset import reset_trucks
+from .spec import EpisodeSpec
 from .steps import (
     MAX_CHUNK_STEPS,
     auto_chunk_steps,
@@ -250,84 +249,9 @@ class TruckSim:
     # ------------------------------------------------------------------------------ resets
 
     def reset_trucks(self, idx: np.ndarray, specs: list[EpisodeSpec]) -> None:
-        """Start new episodes for trucks ``idx`` (a loop over the resetting trucks only), at
-        rest in the static equilibrium for the road under the wheels and the initial jet."""
-        idx = np.asarray(idx, dtype=np.intp)
-        lags = [self._lag_of(sp) for sp in specs]
-        if any(sp.sprung_mass_scale != 1.0 or lag != self.actuator.lag_s
-               for sp, lag in zip(specs, lags, strict=True)):
-            self._make_per_truck()
-        self._jet_plan = None  # the episodes change
-        out = self.out.copy()  # the previous outputs may still be referenced by an info
-        lay = self.lay_r
-        for i, spec, lag in zip(idx, specs, lags, strict=True):
-            self.specs[i] = spec
-            self.k0[i] = self.t
-            self.n_steps[i] = max(1, math.floor(spec.duration_s / self.control_dt + 1e-9))
-            maps = self.nominal
-            if self.per_truck:
-                if spec.sprung_mass_scale != 1.0 or lag != self.actuator.lag_s:
-                    maps = self._build(scaled_params(self.params, spec.sprung_mass_scale), lag)
-                self._w_ctrl[i], self._w_plant[i] = self._narrow(maps)
-                self.static_tyre[i] = self._static(maps)
-            road0 = wheel_road_heights_m(spec.road, self.params.vehicle,
-                                         np.array([spec.start_distance_m]))
-            sched = spec.pose
-            held = all(isinstance(a, HoldAngle) for a in (
-                sched.luffing, sched.rotation, sched.jet_elevation, sched.jet_azimuth))
-            self._arms[i] = jet_lever_arms(self.params.boom, sched(np.zeros(()))) if held \
-                else None
-            self._gridded[i] = is_gridded(spec.road)
-            if self._gridded[i]:
-                self.bank.set(i, spec.road)
-            self.start_m[i], self.speed[i] = spec.start_distance_m, spec.speed_m_s
-            sig0 = self._signals(np.array([i]), np.zeros((1, 1)))[0]
-            row = np.zeros((1, lay.n_in))
-            row[:, :self.s] = maps.initial_state(road0, sig0[:, N_SIG:])
-            row[:, lay.ext] = np.hstack([sig0[:, N_SIG:], road0, sig0[:, :N_SIG], [[1.0]]])
-            out[i] = (row @ maps.w_reset)[0]
-            reading = out[i][self.lay_c.meas]
-            if self.sensors is not None:
-                reading = self.seen[i] = self.sensors.reset(
-                    i, np.random.default_rng(spec.noise_seed), reading, spec.sensor_noise_scale,
-                    spec.sensor_bias_scale, spec.sensor_delay_steps)
-            elif spec.sensor_delay_steps:
-                raise ValueError(f"episode asks for a sensor delay of {spec.sensor_delay_steps} "
-                                 "plant steps but the env has exact sensors: give the env "
-                                 "sensors= or a randomization with sensor_delay_steps")
-            prev = None if self.prev_buf is None else self._preview(np.array([i]),
-                                                                    np.zeros((1, 1)))[0, 0]
-            self._observe_one(i, out[i], reading, prev)
-        self._fill_many(idx, self.p, np.zeros(len(idx), dtype=np.int64))
-        self.out = out
-        self.terms[idx] = 0.0
-        self.code[idx] = 0
-        self._any_code = bool(self.code.any())
-        self.n_clipped[idx] = 0
-        if self.controller is not None:
-            mask = np.zeros(self.n, dtype=bool)
-            mask[idx] = True
-            self.controller.reset(mask=mask)
-        if self.one is not None:  # its Python copies of the clock, clip count, code, terms
-            self.one.k0, self.one.n_clip, self.one.code = self.t, 0, 0
-            self._last_terms = [0.0] * (len(REWARD_TERMS) + 1)
-
-    def _lag_of(self, spec: EpisodeSpec) -> float:
-        """The episode's servo lag [s] (its own draw or the env's), checked for the layout."""
-        lag = self.actuator.lag_s if spec.actuator_lag_s is None else spec.actuator_lag_s
-        if lag != self.actuator.lag_s and not self.lagged:
-            raise ValueError(f"episode asks for actuator_lag_s = {lag!r} but the env was built "
-                             "without lag states: give the env actuator_lag_s > 0 or a "
-                             "randomization with actuator_lag_s")
-        return lag
-
-    def _observe_one(self, i: int, out_row: np.ndarray, reading: np.ndarray,
-                     prev: np.ndarray | None) -> None:
-        self.obs[i, :N_MEAS] = reading / MEAS_SCALE
-        if self.obs_config.include_base_force:
-            self.obs[i, self._col_base:self._col_base + N_WHEELS] = 0.0
-        if prev is not None:
-            self.obs[i, self._col_prev:] = prev / self.obs_config.preview_scale_m
+        """Start new episodes for trucks ``idx`` at rest in the static equilibrium for the road
+        under the wheels and the initial jet (:func:`truck_env.core.sim_reset.reset_trucks`)."""
+        reset_trucks(self, idx, specs)
 
     def _signals(self, idx: np.ndarray, t_s: np.ndarray, everyone: bool = False
                  ) -> np.ndarray:
@@ -397,74 +321,8 @@ class TruckSim:
         return (1.0 - w) * ext[:, self._sl_road0_ext] + w * ext[:, self._sl_road_ext]
 
     def _substeps(self, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
-        """n plant steps with the base controller called at each (Contract 2), each seeing
-        the reading of its plant instant (the sensors' or the true measurement). Without a
-        base controller (imperfect sensors only) the action is the force itself."""
-        s, lim = self.s, self.lim
-        ctrl, sensors = self.controller, self.sensors
-        scale = lim if ctrl is None else self.actuator.residual_scale * lim
-        residual = scale * a
-        w = ext[:, :N_JET]
-        # [sig | 1] measured at the end of each plant step: the start value, held over the
-        # control step, then the next value at its end (what the observation reports)
-        tail_now = ext[:, self._col_now:self._col_now + N_SIG + 1]
-        tail_next = ext[:, -1 - N_SIG:]
-        out = self.out
-        meas = out[:, self._sl_meas] if sensors is None else self.seen
-        last = self.n_sub - 1
-        for j in range(self.n_sub):
-            tail = tail_next if j == last else tail_now
-            sig = tail[:, :N_SIG]
-            if ctrl is None:
-                base = self._zero_base
-            else:
-                if self._ctrl_preview.size:
-                    base = ctrl.compute(meas, self._controller_preview(j))
-                else:
-                    base = ctrl.compute(meas)
-                if getattr(base, "shape", None) != self._zero_base.shape or \
-                        base.dtype.kind != "f":
-                    base = checked_forces(base, self.n)
-                # NaN and ±inf make the sum of squares non-finite: one product per plant step
-                if not np.vdot(base, base) <= MAX_FORCE_SQ:
-                    raise non_finite_forces(base, f"at plant step {j} of env step {self.t}")
-            u = np.add(base, residual)
-            np.minimum(u, lim, out=u)
-            np.maximum(u, -lim, out=u)
-            if self.road_linear:  # z_k + (j/n)(z_{k+1} − z_k), as fused.linear_road_fold
-                wj = j / self.n_sub
-                road = (1.0 - wj) * ext[:, self._sl_road0_ext] + wj * ext[:, self._sl_road_ext]
-            else:
-                road = ext[:, N_JET + N_WHEELS * j:N_JET + N_WHEELS * (j + 1)]
-            if self.lean:  # the narrow map has no rows for the pass-through base and tail
-                inp = np.concatenate((out[:, :s], u, w, road), axis=1)
-            else:
-                inp = np.concatenate((out[:, :s], u, base, w, road, tail), axis=1)
-            out = self._apply(inp, self._w_plant)
-            if self.lean:
-                applied = out[:, N_STATE:N_STATE + N_WHEELS] if self.lagged else u
-                meas = np.concatenate((out[:, s:], applied, sig), axis=1)
-            else:
-                meas = out[:, self._sl_meas]
-            if sensors is not None:
-                meas = sensors.read(meas)
-        if sensors is not None:
-            self.seen = meas
-        if self.lean:
-            out = self.completer.complete(out, applied, sig, road, base, self.static_tyre)
-        return out
-
-    def _controller_preview(self, j: int) -> np.ndarray:
-        """(N, 1 + 2P) [speed, left heights, right heights] [m/s, m] at the distances of
-        ``controller.preview_distances_m`` ahead of the front axle where plant step j of this
-        control step samples the road (distance 0 = the front wheels' coming road input)."""
-        idx = np.arange(self.n)
-        t = (self.k.astype(float) * self.control_dt + j * self.dt)[:, None]
-        front = self.start_m[:, None] + self.speed[:, None] * t
-        roads = [sp.road if sp is not None else None for sp in self.specs]
-        heights = preview_heights(self.bank, roads, idx, front[..., None]
-                                  + self._ctrl_preview)[:, 0]
-        return np.concatenate((self.speed[:, None], heights), axis=1)
+        """The plant-rate path (:func:`truck_env.core.sim_plant.substeps`)."""
+        return substeps(self, a, ext)
 
     def _apply(self, inp: np.ndarray, w: np.ndarray) -> np.ndarray:
         if w.ndim == 2:

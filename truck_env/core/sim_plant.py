@@ -1,0 +1,94 @@
+"""The plant-rate path of :meth:`TruckSim.step <truck_env.core.sim.TruckSim.step>`.
+
+With a base controller (Contract 2) or imperfect sensors a control step is n plant steps, one
+product each: the controller is called at every plant instant on that instant's reading (and,
+if it asks for it, the road preview ahead of the front axle), its forces are checked, the
+residual added and saturated. Without either, ``TruckSim.step`` takes one fused product
+instead; the single env has its own N = 1 version (:mod:`truck_env.core.sim_one`).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..physics.params import N_WHEELS
+from ..physics.plant import N_JET, N_STATE
+from .checks import MAX_FORCE_SQ, checked_forces, non_finite_forces
+from .fused import N_SIG
+from .refill import preview_heights
+
+if TYPE_CHECKING:
+    from .sim import TruckSim
+
+
+def substeps(sim: TruckSim, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
+    """n plant steps with the base controller called at each (Contract 2), each seeing
+    the reading of its plant instant (the sensors' or the true measurement). Without a
+    base controller (imperfect sensors only) the action is the force itself."""
+    s, lim = sim.s, sim.lim
+    ctrl, sensors = sim.controller, sim.sensors
+    scale = lim if ctrl is None else sim.actuator.residual_scale * lim
+    residual = scale * a
+    w = ext[:, :N_JET]
+    # [sig | 1] measured at the end of each plant step: the start value, held over the
+    # control step, then the next value at its end (what the observation reports)
+    tail_now = ext[:, sim._col_now:sim._col_now + N_SIG + 1]
+    tail_next = ext[:, -1 - N_SIG:]
+    out = sim.out
+    meas = out[:, sim._sl_meas] if sensors is None else sim.seen
+    last = sim.n_sub - 1
+    for j in range(sim.n_sub):
+        tail = tail_next if j == last else tail_now
+        sig = tail[:, :N_SIG]
+        if ctrl is None:
+            base = sim._zero_base
+        else:
+            if sim._ctrl_preview.size:
+                base = ctrl.compute(meas, controller_preview(sim, j))
+            else:
+                base = ctrl.compute(meas)
+            if getattr(base, "shape", None) != sim._zero_base.shape or \
+                    base.dtype.kind != "f":
+                base = checked_forces(base, sim.n)
+            # NaN and ±inf make the sum of squares non-finite: one product per plant step
+            if not np.vdot(base, base) <= MAX_FORCE_SQ:
+                raise non_finite_forces(base, f"at plant step {j} of env step {sim.t}")
+        u = np.add(base, residual)
+        np.minimum(u, lim, out=u)
+        np.maximum(u, -lim, out=u)
+        if sim.road_linear:  # z_k + (j/n)(z_{k+1} − z_k), as fused.linear_road_fold
+            wj = j / sim.n_sub
+            road = (1.0 - wj) * ext[:, sim._sl_road0_ext] + wj * ext[:, sim._sl_road_ext]
+        else:
+            road = ext[:, N_JET + N_WHEELS * j:N_JET + N_WHEELS * (j + 1)]
+        if sim.lean:  # the narrow map has no rows for the pass-through base and tail
+            inp = np.concatenate((out[:, :s], u, w, road), axis=1)
+        else:
+            inp = np.concatenate((out[:, :s], u, base, w, road, tail), axis=1)
+        out = sim._apply(inp, sim._w_plant)
+        if sim.lean:
+            applied = out[:, N_STATE:N_STATE + N_WHEELS] if sim.lagged else u
+            meas = np.concatenate((out[:, s:], applied, sig), axis=1)
+        else:
+            meas = out[:, sim._sl_meas]
+        if sensors is not None:
+            meas = sensors.read(meas)
+    if sensors is not None:
+        sim.seen = meas
+    if sim.lean:
+        out = sim.completer.complete(out, applied, sig, road, base, sim.static_tyre)
+    return out
+
+def controller_preview(sim: TruckSim, j: int) -> np.ndarray:
+    """(N, 1 + 2P) [speed, left heights, right heights] [m/s, m] at the distances of
+    ``controller.preview_distances_m`` ahead of the front axle where plant step j of this
+    control step samples the road (distance 0 = the front wheels' coming road input)."""
+    idx = np.arange(sim.n)
+    t = (sim.k.astype(float) * sim.control_dt + j * sim.dt)[:, None]
+    front = sim.start_m[:, None] + sim.speed[:, None] * t
+    roads = [sp.road if sp is not None else None for sp in sim.specs]
+    heights = preview_heights(sim.bank, roads, idx, front[..., None]
+                              + sim._ctrl_preview)[:, 0]
+    return np.concatenate((sim.speed[:, None], heights), axis=1)
