@@ -51,8 +51,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from truck_env.core.spec import EpisodeSpec, scaled_params
 
+from truck_env.core.spec import EpisodeSpec, scaled_params
 from truck_env.physics.params import N_WHEELS, TruckParams
 from truck_env.physics.plant import N_STATE, discretise
 from truck_env.physics.roads import wheel_road_heights_m
@@ -129,7 +129,7 @@ def episode_inputs(spec: EpisodeSpec, params: TruckParams, control_dt_s: float,
                    force_limit_n: float) -> EpisodeInputs:
     """The inputs of the episode ``spec`` as the env samples them (road on the plant grid,
     flow, pose and jet on the control grid), with its sprung-mass scale applied."""
-    from truck_env.core.sim import plant_steps_per_control
+    from truck_env.core.steps import plant_steps_per_control
 
     params = scaled_params(params, spec.sprung_mass_scale)
     dt = params.sim.plant_dt_s

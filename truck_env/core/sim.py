@@ -12,9 +12,9 @@ no physics of its own:
 * road heights under the wheels (:mod:`truck_env.physics.roads`) on the plant-step grid, the flow
   and pose profiles and the jet's generalised force (:mod:`truck_env.physics.spray`) on the
   control-step grid, precomputed for all trucks together (:mod:`truck_env.core.refill`) in chunks of
-  ``chunk_steps`` control steps (default :func:`auto_chunk_steps`). Memory, float64: the
-  chunk ``chunk_steps·N·(6n + 17)`` (+ 31 with noise, + 2P with preview), 48 · 4096 · 77 · 8 B
-  ≈ 121 MB at N = 4096, n = 10; the random roads' grids ``N·2·n_points``, ≈ 150 MB at
+  ``chunk_steps`` control steps (default :func:`truck_env.core.steps.auto_chunk_steps`). Memory,
+  float64: the chunk ``chunk_steps·N·(6n + 17)`` (+ 31 with noise, + 2P with preview), 48 · 4096 ·
+  77 · 8 B ≈ 121 MB at N = 4096, n = 10; the random roads' grids ``N·2·n_points``, ≈ 150 MB at
   N = 4096 for ``paper_random`` (2,340 points per track). Gridded roads are sampled by
   uniform-grid index arithmetic (``RoadBank.plant_grid``). Opt-in
   ``road_sampling="control_linear"``: the road is sampled at the control-step boundaries
@@ -71,14 +71,12 @@ from .sim_reset import reset_trucks
 from .spec import EpisodeSpec
 from .steps import (
     MAX_CHUNK_STEPS,
-    auto_chunk_steps,
     chunk_steps_for,
     plant_steps_per_control,
 )
 from .termination import TERMINATIONS, TerminationLimits
 
-__all__ = ["TERMINATIONS", "TerminationLimits", "TruckSim", "auto_chunk_steps",
-           "plant_steps_per_control"]
+__all__ = ["TruckSim"]
 
 
 class TruckSim:
