@@ -293,12 +293,12 @@ def paper_random_case(params: TruckParams, duration_s: float = 10.0, seed: int =
     """Road (T, 6) [m] and jet force (T,) [N] of the paper's random-road case (Table 2).
 
     As the env's ``paper_random`` scenario: white-noise road
-    (:class:`truck_env.physics.roads.WhiteNoiseRoad`, ISO class A, the env's choice that reproduces
-    Table 2's passive heave; the paper gives no amplitude) at 10 km/h for 10 s, sinusoidal
-    flow 0–120 L/s (Fig. 5a, errata 13; period 4 s).
+    (:class:`truck_env.physics.random_roads.WhiteNoiseRoad`, ISO class A, the env's choice that
+    reproduces Table 2's passive heave; the paper gives no amplitude) at 10 km/h for 10 s,
+    sinusoidal flow 0–120 L/s (Fig. 5a, errata 13; period 4 s).
     """
     from truck_env.physics.profiles import SinusoidalFlow
-    from truck_env.physics.roads import WhiteNoiseRoad
+    from truck_env.physics.random_roads import WhiteNoiseRoad
     from truck_env.physics.spray import jet_reaction_force_n
 
     dt = params.sim.plant_dt_s

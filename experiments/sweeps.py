@@ -63,8 +63,7 @@ QUICK_FACTORS = slice(2, 4)
 
 def road_rms_mm(**scenario_kwargs: Any) -> float:
     """Rms elevation [mm] of the ``paper_random`` road the env builds with these kwargs."""
-    from truck_env.physics.roads import make_road
-    from truck_env.scenarios import make_scenario
+    from truck_env.scenarios import make_road, make_scenario
 
     sc = make_scenario("paper_random", **scenario_kwargs)
     road = make_road(sc.road_kind, **sc.road_kwargs_dict)

@@ -230,7 +230,8 @@ def test_road_bank_interpolation_is_bit_identical_to_roads_heights() -> None:
     """The batched refill samples gridded roads exactly as their heights_m does."""
     from truck_env.core.refill import RoadBank, road_heights
     from truck_env.physics.params import VehicleParams
-    from truck_env.physics.roads import ISO8608Road, SineRoad, WhiteNoiseRoad
+    from truck_env.physics.random_roads import ISO8608Road, WhiteNoiseRoad
+    from truck_env.physics.roads import SineRoad
 
     vehicle = VehicleParams()
     roads = [WhiteNoiseRoad(seed=3, length_m=40.0), ISO8608Road(seed=4, length_m=60.0,

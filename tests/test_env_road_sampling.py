@@ -12,7 +12,8 @@ from truck_env.core.blas import BlasThreads, _openblas
 from truck_env.core.fused import Layout, linear_road_fold
 from truck_env.core.refill import RoadBank
 from truck_env.physics.params import VehicleParams
-from truck_env.physics.roads import ISO8608Road, WhiteNoiseRoad, wheel_road_heights_m
+from truck_env.physics.random_roads import ISO8608Road, WhiteNoiseRoad
+from truck_env.physics.roads import wheel_road_heights_m
 
 ENV_ID = "FireTruckAttitude-v0"
 

@@ -10,7 +10,8 @@ import pytest
 
 from truck_env.episodes import DomainRandomization, sample_episode
 from truck_env.physics.profiles import ConstantFlow
-from truck_env.physics.roads import FlatRoad, ISO8608Road, SineRoad, TriangleBump, WhiteNoiseRoad
+from truck_env.physics.random_roads import ISO8608Road, WhiteNoiseRoad
+from truck_env.physics.roads import FlatRoad, SineRoad, TriangleBump
 from truck_env.physics.spray import BoomPose, jet_lever_arms, jet_reaction_force_n
 from truck_env.scenarios import SCENARIOS, Scenario, make_scenario
 

@@ -26,7 +26,8 @@ from baselines.oracle_lq import (
 from baselines.oracle_solver import cost_gradient, simulate_open_loop
 from truck_env.physics.params import TruckParams
 from truck_env.physics.profiles import ConstantFlow, SinusoidalFlow
-from truck_env.physics.roads import FlatRoad, TriangleBump, WhiteNoiseRoad
+from truck_env.physics.random_roads import WhiteNoiseRoad
+from truck_env.physics.roads import FlatRoad, TriangleBump
 from truck_env.physics.spray import BoomPose, jet_lever_arms, jet_reaction_force_n
 
 LIMIT_N = 25_000.0
@@ -247,7 +248,6 @@ def test_episode_inputs_reproduce_the_env_and_the_replay_the_plan() -> None:
 def test_flat_road_without_spray_needs_no_force() -> None:
     """From the env's spec of a flat road at zero flow the plan is exactly zero force."""
     from truck_env.core.spec import EpisodeSpec
-
     from truck_env.physics.profiles import PoseSchedule
 
     params = TruckParams()

@@ -12,7 +12,8 @@ from baselines.closed_loop import RoadPreview, road_under_wheels, simulate
 from baselines.preview_lqr import PreviewLQRController, PreviewLQRGains, preview_gains
 from truck_env.physics.params import TruckParams
 from truck_env.physics.plant import N_BODY, N_STATE
-from truck_env.physics.roads import FlatRoad, SineRoad, TriangleBump, WhiteNoiseRoad
+from truck_env.physics.random_roads import WhiteNoiseRoad
+from truck_env.physics.roads import FlatRoad, SineRoad, TriangleBump
 from truck_env.physics.spray import jet_reaction_force_n
 
 DT_S = 1e-3

@@ -13,19 +13,20 @@ import pytest
 from scipy.signal import welch
 
 from truck_env.physics.params import VehicleParams
-from truck_env.physics.roads import (
+from truck_env.physics.random_roads import (
     ISO8608_GD_N0_M3,
     ISO8608_N0_CPM,
-    ROAD_KINDS,
-    FlatRoad,
     ISO8608Road,
+    WhiteNoiseRoad,
+)
+from truck_env.physics.roads import (
+    FlatRoad,
     SineRoad,
     TriangleBump,
-    WhiteNoiseRoad,
-    make_road,
     wheel_distances_m,
     wheel_road_heights_m,
 )
+from truck_env.scenarios import ROAD_KINDS, make_road
 
 LEFT, RIGHT = [0, 2, 4], [1, 3, 5]
 

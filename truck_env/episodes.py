@@ -20,7 +20,7 @@ from .core.spec import EpisodeSpec
 from .physics.actuator import MIN_LAG_S, check_lag
 from .physics.params import TruckParams, _check_range
 from .physics.profiles import ConstantFlow, FlowProfile, HoldAngle, PoseSchedule
-from .physics.roads import ISO8608_GD_N0_M3, make_road
+from .physics.random_roads import ISO8608_GD_N0_M3
 from .physics.sensor_errors import MAX_DELAY_STEPS
 from .scenarios import (
     KMH_PER_M_S,
@@ -29,6 +29,7 @@ from .scenarios import (
     SEED_HIGH,
     Scenario,
     coerce_dataclass,
+    make_road,
 )
 
 Range = tuple[float, float] | None

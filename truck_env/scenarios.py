@@ -26,7 +26,33 @@ from .physics.profiles import (
     StepFlow,
     SweepAngle,
 )
-from .physics.roads import ISO8608_GD_N0_M3, ROAD_KINDS, make_road
+from .physics.random_roads import ISO8608_GD_N0_M3, ISO8608Road, WhiteNoiseRoad
+from .physics.roads import FlatRoad, SineRoad, TriangleBump
+
+RoadKind = FlatRoad | WhiteNoiseRoad | ISO8608Road | SineRoad | TriangleBump
+
+ROAD_KINDS: dict[str, type] = {
+    "flat": FlatRoad,
+    "white_noise": WhiteNoiseRoad,
+    "iso8608": ISO8608Road,
+    "sine": SineRoad,
+    "bump": TriangleBump,
+}
+"""Road kinds by name (a scenario's ``road_kind``; :func:`make_road`)."""
+
+
+def make_road(kind: str, **kwargs: Any) -> RoadKind:
+    """Build a road by kind name; unknown kinds or keyword arguments raise, naming them."""
+    if kind not in ROAD_KINDS:
+        raise ValueError(f"make_road: unknown road kind {kind!r}; allowed: {tuple(ROAD_KINDS)}")
+    cls = ROAD_KINDS[kind]
+    allowed = [f.name for f in fields(cls)]
+    unknown = sorted(set(kwargs) - set(allowed))
+    if unknown:
+        raise TypeError(f"make_road({kind!r}): unknown argument(s) {unknown}; "
+                        f"allowed: {allowed}")
+    return cls(**kwargs)
+
 
 RANDOM_ROAD_KINDS = ("white_noise", "iso8608")
 """Road kinds generated from a seed; the env sets their ``seed`` and ``length_m``."""
@@ -49,7 +75,7 @@ PAPER_ROAD_CLASS = "A"
 class Scenario:
     """One driving-and-spraying situation.
 
-    ``road_kwargs`` are passed to :func:`truck_env.physics.roads.make_road`; for the random kinds
+    ``road_kwargs`` are passed to :func:`make_road`; for the random kinds
     (:data:`RANDOM_ROAD_KINDS`) the env adds ``seed`` and ``length_m``. ``pose=None`` holds
     the nominal pose of ``TruckParams.boom``. The front axle starts at ``start_distance_m``.
     """
@@ -170,10 +196,11 @@ def paper_random(speed_kmh: float = 10.0, road_rms_m: float | None = None,
                  road_class: str | None = None, max_flow_lps: float | None = None,
                  flow_period_s: float | None = None, duration_s: float = 10.0,
                  calibration: str = "paper") -> Scenario:
-    """Table 2: white-noise road (Fig. 4, roads.WhiteNoiseRoad) at 10 km/h with the sinusoidal
-    spray (Fig. 5a), 10 s. Left None, the road's rms elevation, the spray maximum and period
-    come from ``calibration`` (:mod:`truck_env.physics.calibration`: fitted to Table 2's passive
-    column by default, ``"assumed"`` for the values before the fit: ISO class A, 120 L/s, 4 s).
+    """Table 2: white-noise road (Fig. 4, random_roads.WhiteNoiseRoad) at 10 km/h with the
+    sinusoidal spray (Fig. 5a), 10 s. Left None, the road's rms elevation, the spray maximum and
+    period come from ``calibration`` (:mod:`truck_env.physics.calibration`: fitted to Table 2's
+    passive column by default, ``"assumed"`` for the values before the fit: ISO class A,
+    120 L/s, 4 s).
     ``road_class`` (an ISO 8608 class) replaces the rms elevation."""
     _common("paper_random", speed_kmh, duration_s)
     _spray("paper_random", max_flow_lps, flow_period_s)
@@ -257,7 +284,7 @@ def bump_two_sides(speed_kmh: float = 3.2, height_m: float | None = None,
 def iso8608(road_class: str = "C", speed_kmh: float = 10.0, max_flow_lps: float | None = None,
             flow_period_s: float | None = None, duration_s: float = 10.0,
             calibration: str = "paper") -> Scenario:
-    """ISO 8608 random road of a class A–H (roads.ISO8608Road) at a chosen speed, with the
+    """ISO 8608 random road of a class A–H (random_roads.ISO8608Road) at a chosen speed, with the
     paper's spray (its maximum and period from ``calibration`` where left None)."""
     _common("iso8608", speed_kmh, duration_s)
     _spray("iso8608", max_flow_lps, flow_period_s)

@@ -31,7 +31,7 @@ _TRACK_OF_WHEEL = np.array([0, 1, 0, 1, 0, 1])
 
 
 def is_gridded(road: Any) -> bool:
-    """Seeded random roads on a uniform grid (roads._GriddedRandomRoad and subclasses)."""
+    """Seeded random roads on a uniform grid (random_roads._GriddedRandomRoad and subclasses)."""
     return all(hasattr(road, a) for a in ("grid_heights_m", "distance_range_m", "dx_m",
                                           "n_points"))
 

@@ -42,7 +42,7 @@ class PaperCalibration:
     """The open values of the paper's cases [SI units in the names]."""
 
     road_rms_m: float
-    """Rms elevation of the random road of Table 2 (``roads.WhiteNoiseRoad.rms_m``) [m]."""
+    """Rms elevation of the random road of Table 2 (``random_roads.WhiteNoiseRoad.rms_m``) [m]."""
     max_flow_lps: float
     """Spray maximum of the random-road and sine-road cases (Fig. 5a: 0 to this) [L/s]."""
     flow_period_s: float
