@@ -15,8 +15,9 @@ from typing import Any
 import numpy as np
 
 from truck_env.core.closed_fold import ZoneLinearModel
-from truck_env.physics.params import N_WHEELS, TruckParams, check_int, check_real
+from truck_env.physics.params import N_WHEELS, TruckParams
 from truck_env.physics.sensors import I_POSE, N_MEAS
+from truck_env.physics.validation import check_int, check_real
 
 
 def check_common(params: TruckParams, dt_s: float, n_envs: int) -> None:

@@ -36,7 +36,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from truck_env.physics.calibration import PAPER
-from truck_env.physics.params import check_real
+from truck_env.physics.validation import check_real
 
 N_CHANNELS = 3
 FAL_DELTA_RANGE = (1e-6, 10.0)

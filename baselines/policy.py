@@ -7,8 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from truck_env.physics.params import TruckParams, check_real
+from truck_env.physics.params import TruckParams
 from truck_env.physics.sensors import MEAS_SCALE, N_MEAS
+from truck_env.physics.validation import check_real
 
 from .base import Controller
 from .registry import make_controller

@@ -46,7 +46,8 @@ Both envs take the same keyword arguments (unknown ones raise, naming them):
 
 Numbers are real numbers (int or float; a bool, a numeric string or a complex number is
 refused), finite and in the range given here or in the field's docstring; errors name the
-keyword (or field), the value and the allowed range (:func:`truck_env.physics.params._check_range`).
+keyword (or field), the value and the allowed range
+(:func:`truck_env.physics.validation._check_range`).
 """
 
 from __future__ import annotations
@@ -70,15 +71,9 @@ from .physics.actuator import (
     ActuatorParams,
     check_lag,
 )
-from .physics.params import (
-    MIN_PLANT_DT_S,
-    SimulationParams,
-    TruckParams,
-    _check_range,
-    check_bool,
-    check_int,
-)
+from .physics.params import MIN_PLANT_DT_S, SimulationParams, TruckParams
 from .physics.sensor_errors import IDEAL, SensorErrors
+from .physics.validation import _check_range, check_bool, check_int
 from .scenarios import (
     DEFAULT_SCENARIO,
     SCENARIOS,

@@ -18,10 +18,11 @@ import numpy as np
 
 from .core.spec import EpisodeSpec
 from .physics.actuator import MIN_LAG_S, check_lag
-from .physics.params import TruckParams, _check_range
+from .physics.params import TruckParams
 from .physics.profiles import ConstantFlow, FlowProfile, HoldAngle, PoseSchedule
 from .physics.random_roads import ISO8608_GD_N0_M3
 from .physics.sensor_errors import MAX_DELAY_STEPS
+from .physics.validation import _check_range
 from .scenarios import (
     KMH_PER_M_S,
     RANDOM_ROAD_KINDS,

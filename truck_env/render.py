@@ -30,7 +30,7 @@ from typing import Any
 
 import numpy as np
 
-from .physics.params import N_WHEELS, TruckParams, _check_range
+from .physics.params import N_WHEELS, TruckParams
 from .physics.sensors import I_ACTUATOR, MEAS_SCALE
 from .physics.spray import (
     BoomPose,
@@ -39,6 +39,7 @@ from .physics.spray import (
     nozzle_position_m,
     reaction_direction,
 )
+from .physics.validation import _check_range
 
 SNAPSHOT_KEYS: tuple[str, ...] = (
     "heave_m", "pitch_rad", "roll_rad", "wheel_z_m", "road_height_m", "road_ahead_m",

@@ -13,7 +13,6 @@ from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 from .physics.calibration import calibration as calibration_values
-from .physics.params import _check_range, _set_range
 from .physics.profiles import (
     MAX_FLOW_LPS,
     PERIOD_RANGE_S,
@@ -28,6 +27,7 @@ from .physics.profiles import (
 )
 from .physics.random_roads import ISO8608_GD_N0_M3, ISO8608Road, WhiteNoiseRoad
 from .physics.roads import FlatRoad, SineRoad, TriangleBump
+from .physics.validation import _check_range, _set_range
 
 RoadKind = FlatRoad | WhiteNoiseRoad | ISO8608Road | SineRoad | TriangleBump
 

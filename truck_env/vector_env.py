@@ -39,7 +39,7 @@ from .config import build_config_checked, parse_options
 from .core.blas import BlasThreads
 from .env import lookahead_m, make_sim
 from .episodes import sample_episode
-from .physics.params import check_int
+from .physics.validation import check_int
 from .spaces import action_space, check_action, observation_space
 
 MAX_ENVS = 10**7

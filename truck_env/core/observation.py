@@ -20,8 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..physics.params import N_WHEELS, _check_range, _set_range, check_bool
+from ..physics.params import N_WHEELS
 from ..physics.sensors import MEAS_SCALE, N_MEAS
+from ..physics.validation import _check_range, _set_range, check_bool
 
 DEFAULT_PREVIEW_SCALE_M = 0.05
 """Normalisation of previewed road heights [m]."""

@@ -19,7 +19,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from ..physics.params import _set_range
+from ..physics.validation import _set_range
 
 REWARD_TERMS = ("heave", "pitch", "roll", "effort", "stroke")
 """Names of the reward terms, in the order of :func:`reward_terms`'s columns."""

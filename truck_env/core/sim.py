@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from ..physics.actuator import ActuatorParams
-from ..physics.params import N_WHEELS, TruckParams, check_int
+from ..physics.params import N_WHEELS, TruckParams
 from ..physics.plant import N_JET, N_STATE
 from ..physics.sensor_errors import IDEAL, SensorErrors
 from ..physics.sensors import (
@@ -53,6 +53,7 @@ from ..physics.sensors import (
     N_LINEAR,
     N_MEAS,
 )
+from ..physics.validation import check_int
 from .checks import non_finite_state
 from .fused import N_SIG, ROAD_SAMPLINGS, Layout, OutputSpec, PlantMaps, term_aggregator
 from .lean import LEAN_MIN_ENVS, LeanCompleter

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import math
 
-from ..physics.params import _check_range
 from ..physics.plant import MAX_PLANT_STEPS
+from ..physics.validation import _check_range
 
 MAX_CHUNK_STEPS = 1_000_000
 """Largest ``chunk_steps`` accepted at all (the memory bound below usually binds first)."""

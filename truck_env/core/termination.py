@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..physics.params import _set_range
+from ..physics.validation import _set_range
 
 TERMINATIONS = ("", "bump_stop", "wheel_lift", "rollover")
 """info["termination"] values; index = the core's termination code (higher = more severe)."""

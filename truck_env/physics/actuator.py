@@ -18,8 +18,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .params import N_WHEELS, _check_range, _set_range
+from .params import N_WHEELS
 from .plant import N_STATE, StateSpace
+from .validation import _check_range, _set_range
 
 
 def check_lag(owner: str, name: str, value: object) -> float:

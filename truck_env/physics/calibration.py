@@ -26,7 +26,7 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
-from .params import _check_range
+from .validation import _check_range
 
 DATA_FILE = Path(__file__).resolve().parent / "data" / "paper_calibration.json"
 """Where ``python -m experiments.calibrate --write`` stores the fitted values."""

@@ -30,7 +30,8 @@ from functools import cached_property
 import numpy as np
 from scipy.linalg import expm
 
-from .params import GRAVITY_M_S2, N_WHEELS, TruckParams, check_int
+from .params import GRAVITY_M_S2, N_WHEELS, TruckParams
+from .validation import check_int
 
 N_BODY = 3
 N_DOF = N_BODY + N_WHEELS  # 9 generalised coordinates

@@ -13,8 +13,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from .params import _set_range, check_int
 from .spray import BoomPose
+from .validation import _set_range, check_int
 
 # ---------------------------------------------------------------------------------- flow [L/s]
 

@@ -19,8 +19,8 @@ from functools import cached_property
 import numpy as np
 from scipy.signal import lfilter
 
-from .params import _set_range, check_int
 from .roads import _check_choice
+from .validation import _set_range, check_int
 
 ISO8608_N0_CPM = 0.1
 """Reference spatial frequency n0 of ISO 8608 [cycle/m]."""

@@ -20,7 +20,8 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from .params import N_WHEELS, VehicleParams, _set_range
+from .params import N_WHEELS, VehicleParams
+from .validation import _set_range
 
 SIDES = ("left", "right", "both")
 _LEFT_WHEELS = np.array([0, 1, 0, 1, 0, 1])

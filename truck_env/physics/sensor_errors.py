@@ -25,8 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from .params import _check_range, check_int
 from .sensors import MEAS_NAMES, MEAS_SCALE, N_MEAS
+from .validation import _check_range, check_int
 
 MAX_DELAY_STEPS = 1000
 """Largest measurement delay [plant steps] (1 s at the default 1 ms step)."""
