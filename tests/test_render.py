@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from truck_env.physics.params import TruckParams, table1_params
-from truck_env.render import SNAPSHOT_KEYS, TruckRenderer, check_snapshot
+from truck_env.render import TruckRenderer
+from truck_env.render_snapshot import SNAPSHOT_KEYS, check_snapshot
 
 pytest.importorskip("matplotlib")
 

@@ -20,7 +20,10 @@ positive, as everywhere in the project):
   20 mm bump sits 0.4 m high at ``e = 20``); the geometry itself is drawn to scale.
 * Struts are coloured by the applied actuator force: orange pushes the body up, cyan pulls it
   down, grey is zero; full colour at the actuator normalisation scale of
-:mod:`truck_env.physics.sensors`.
+  :mod:`truck_env.physics.sensors`.
+
+The snapshot's keys and checks are in :mod:`truck_env.render_snapshot`, the header's glyphs in
+:mod:`truck_env.render_text`.
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from .physics.params import N_WHEELS, TruckParams
+from .physics.params import TruckParams
 from .physics.sensors import I_ACTUATOR, MEAS_SCALE
 from .physics.spray import (
     BoomPose,
@@ -40,18 +43,8 @@ from .physics.spray import (
     reaction_direction,
 )
 from .physics.validation import _check_range
-
-SNAPSHOT_KEYS: tuple[str, ...] = (
-    "heave_m", "pitch_rad", "roll_rad", "wheel_z_m", "road_height_m", "road_ahead_m",
-    "road_ahead_x_m", "pose_rad", "jet_force_n", "flow_lps", "time_s", "speed_m_s",
-    "actuator_force_n",
-)
-"""Exactly the keys :meth:`TruckRenderer.frame` accepts (all SI, deviations from equilibrium)."""
-
-_SCALAR_KEYS = ("heave_m", "pitch_rad", "roll_rad", "jet_force_n", "flow_lps", "time_s",
-                "speed_m_s")
-_VECTOR_SHAPES = {"wheel_z_m": (N_WHEELS,), "road_height_m": (N_WHEELS,), "pose_rad": (4,),
-                  "actuator_force_n": (N_WHEELS,)}
+from .render_snapshot import check_snapshot
+from .render_text import GlyphAtlas
 
 # Drawing geometry that the paper does not give (only the picture depends on it) [m].
 WHEEL_RADIUS_M = 0.54  # loaded radius of a 315/80 R22.5 truck tyre (≈1.08 m diameter)
@@ -80,47 +73,6 @@ _BODY, _GLASS, _TYRE, _HUB = "#c8102e", "#9cc7e6", "#222222", "#9a9a9a"
 _BOOM, _JET, _REF = "#6b6f76", "#1565c0", "#7f7f7f"
 # Strut colours contrast with the red body and the black tyres they are drawn over.
 _PUSH, _PULL, _IDLE = (1.0, 0.62, 0.0), (0.0, 0.75, 1.0), (0.85, 0.85, 0.85)
-
-
-def _as_float(name: str, value: Any) -> float:
-    try:
-        out = float(value)
-    except (TypeError, ValueError) as exc:
-        raise TypeError(f"snapshot[{name!r}] must be a number, got {value!r}") from exc
-    if not math.isfinite(out):
-        raise ValueError(f"snapshot[{name!r}] = {out!r} is not finite")
-    return out
-
-
-def _as_array(name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != shape:
-        raise ValueError(f"snapshot[{name!r}] has shape {arr.shape}; expected {shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"snapshot[{name!r}] contains non-finite values")
-    return arr
-
-
-def check_snapshot(snapshot: dict[str, Any]) -> dict[str, Any]:
-    """Validate a snapshot; return floats and float arrays. Missing or unknown keys: KeyError."""
-    keys = set(snapshot)
-    missing = [k for k in SNAPSHOT_KEYS if k not in keys]
-    unknown = sorted(str(k) for k in keys - set(SNAPSHOT_KEYS))
-    if missing or unknown:
-        raise KeyError(f"render snapshot: missing keys {missing}, unknown keys {unknown}; "
-                       f"expected exactly {list(SNAPSHOT_KEYS)}")
-    out: dict[str, Any] = {k: _as_float(k, snapshot[k]) for k in _SCALAR_KEYS}
-    for k, shape in _VECTOR_SHAPES.items():
-        out[k] = _as_array(k, snapshot[k], shape)
-    x = np.asarray(snapshot["road_ahead_x_m"], dtype=float)
-    if x.ndim != 1 or x.size < 2:
-        raise ValueError(f"snapshot['road_ahead_x_m'] has shape {x.shape}; expected (K,), K >= 2")
-    out["road_ahead_x_m"] = _as_array("road_ahead_x_m", x, x.shape)
-    out["road_ahead_m"] = _as_array("road_ahead_m", snapshot["road_ahead_m"], (2, x.size))
-    if out["jet_force_n"] < 0.0 or out["flow_lps"] < 0.0:
-        raise ValueError(f"snapshot jet_force_n = {out['jet_force_n']!r} and flow_lps = "
-                         f"{out['flow_lps']!r} must be >= 0")
-    return out
 
 
 def _rotate(u: np.ndarray, v: np.ndarray, angle_rad: float,
@@ -160,58 +112,6 @@ def _arrow_polygon(x0: float, z0: float, dx: float, dz: float,
         (x0 + dx, z0 + dz), (bx - hw * nx, bz - hw * nz), (bx - sw * nx, bz - sw * nz),
         (x0 - sw * nx, z0 - sw * nz),
     ])
-
-
-class _GlyphAtlas:
-    """Monospace glyphs rendered once by Agg, then pasted with numpy.
-
-    Agg text is the slow part of a frame (~70 µs per glyph); the header changes every frame,
-    so its characters come from this atlas instead (~0.1 ms per line).
-    """
-
-    CHARS = "".join(chr(c) for c in range(32, 127)) + "°×−→←"
-
-    def __init__(self, size_pt: float) -> None:
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
-        from matplotlib.font_manager import FontProperties
-
-        prop = FontProperties(family="monospace", size=size_pt)
-        probe = FigureCanvasAgg(Figure(figsize=(1, 1), dpi=_DPI)).get_renderer()
-        w10 = probe.get_text_width_height_descent("M" * 10, prop, ismath=False)[0]
-        w20 = probe.get_text_width_height_descent("M" * 20, prop, ismath=False)[0]
-        _, h, d = probe.get_text_width_height_descent("Mg|°", prop, ismath=False)
-        self.advance_px = max(1, round((w20 - w10) / 10))  # the font's fixed advance
-        pad = 2
-        self.height_px = math.ceil(h) + 2 * pad
-        slot = 2 * self.advance_px + 2 * pad  # room for ink outside the advance when drawn
-        width_px = slot * len(self.CHARS)
-        fig = Figure(figsize=(width_px / _DPI, self.height_px / _DPI), dpi=_DPI,
-                     facecolor="white")
-        canvas = FigureCanvasAgg(fig)
-        for i, ch in enumerate(self.CHARS):
-            fig.text((i * slot + pad) / width_px, (math.ceil(d) + pad) / self.height_px, ch,
-                     fontproperties=prop, ha="left", va="baseline", color="black")
-        canvas.draw()
-        grey = np.asarray(canvas.buffer_rgba())[..., 0].astype(np.float32)
-        alpha = 1.0 - grey / 255.0
-        self._cells = np.stack([alpha[:, i * slot + pad:i * slot + pad + self.advance_px]
-                                for i in range(len(self.CHARS))])
-        self._index = {ch: i for i, ch in enumerate(self.CHARS)}
-
-    def paste(self, img: np.ndarray, row: int, col: int, text: str,
-              rgb: tuple[int, int, int]) -> None:
-        """Blend ``text`` into ``img`` (H, W, 3) uint8 with its top-left cell at (row, col)."""
-        unknown = self._index["?"]
-        alpha = np.concatenate(self._cells[[self._index.get(ch, unknown) for ch in text]],
-                               axis=1)
-        r1, c1 = min(img.shape[0], row + alpha.shape[0]), min(img.shape[1], col + alpha.shape[1])
-        if r1 <= row or c1 <= col:
-            return
-        a = alpha[:r1 - row, :c1 - col, None]
-        region = img[row:r1, col:c1].astype(np.float32)
-        region += a * (np.asarray(rgb, dtype=np.float32) - region)
-        img[row:r1, col:c1] = np.rint(region).astype(np.uint8)
 
 
 class TruckRenderer:
@@ -263,7 +163,7 @@ class TruckRenderer:
         self.canvas = FigureCanvasAgg(self.fig)
         self._size_scale = min(self.height / 480.0, self.width / 640.0)  # 1 at the default
         font_pt = _BASE_FONT_PT * self._size_scale
-        self._glyphs = _GlyphAtlas(1.15 * font_pt)
+        self._glyphs = GlyphAtlas(1.15 * font_pt, _DPI)
         self._build(x_front, x_rear, font_pt)
         self.canvas.draw()  # static parts only: the dynamic artists are "animated"
         self._background = self.canvas.copy_from_bbox(self.fig.bbox)
