@@ -1,6 +1,6 @@
 """Baselines inside the env: base-controller path = bare closed loop = policy path.
 
-The env (truck_env.sim) runs a base controller at the plant rate; ControllerPolicy runs the
+The env (truck_env.core.sim) runs a base controller at the plant rate; ControllerPolicy runs the
 same controller as the agent at the control rate. With equal rates and zero residual the
 three paths must give the same trajectory (float32 observations aside).
 """
@@ -14,8 +14,8 @@ import pytest
 import baselines
 import truck_env  # noqa: F401  (registers FireTruckAttitude-v0)
 from baselines.closed_loop import road_under_wheels, simulate
-from truck_env.params import TruckParams
-from truck_env.spray import BoomPose, jet_reaction_force_n
+from truck_env.physics.params import TruckParams
+from truck_env.physics.spray import BoomPose, jet_reaction_force_n
 
 LIMIT_N = 25_000.0
 PARITY = ("passive", "adrc", "madrc", "ladrc", "lqr_ff")

@@ -6,12 +6,12 @@ Both envs take the same keyword arguments (unknown ones raise, naming them):
 ``scenario``         name in :data:`truck_env.scenarios.SCENARIOS` or a ``Scenario`` (default
                      ``"paper_random"``); ``scenario_kwargs`` its factory's arguments
 ``randomization``    ``DomainRandomization``, a dict of its fields, or None (default)
-``base_controller``  None (action = forces), a ``baselines.CONTROLLERS`` name, or an object
-                     with ``reset(mask)`` / ``compute(meas) -> forces`` (Contract 2) built for
-                     the env's number of trucks; ``controller_kwargs`` go to
-                     ``baselines.make_controller``
+``base_controller``  None (action = forces), a registered name (:mod:`truck_env.controllers`:
+                     every ``baselines.CONTROLLERS`` name), or an object with ``reset(mask)`` /
+                     ``compute(meas) -> forces`` (Contract 2) built for the env's number of
+                     trucks; ``controller_kwargs`` go to the name's factory
 ``control_dt_s``     control step [s] in (0, 1], default 0.01; a whole number k of plant
-                     steps, 1 <= k <= ``truck_env.steps.MAX_PLANT_STEPS`` (200)
+                     steps, 1 <= k <= ``truck_env.physics.plant.MAX_PLANT_STEPS`` (200)
 ``plant_dt_s``       plant step [s] in [1e-5, 0.01] and short enough for the wheel hop
                      (``params.TruckParams``), default ``params.sim.plant_dt_s`` (1 ms)
 ``params``           ``TruckParams`` (default Table 1)
@@ -23,21 +23,21 @@ Both envs take the same keyword arguments (unknown ones raise, naming them):
 ``termination``      ``TerminationLimits`` or dict of its fields
 ``sensors``          sensor errors every consumer sees (base controller, observation):
                      None/"ideal" (default, exact), "realistic", a ``SensorErrors`` or a dict
-                     of its fields (truck_env.sensor_errors)
+                     of its fields (truck_env.physics.sensor_errors)
 ``sensor_noise_std`` shorthand for ``sensors={"noise_std": ...}``: None, 31 stds or
                      {measurement name: std} (SI units); not together with ``sensors``
 ``include_base_force`` (True or False), ``preview_distances_m`` (at most 64 in [0, 100] m),
 ``preview_scale_m`` ([1e-4, 10] m): observation extras
 ``chunk_steps``      control steps of inputs precomputed per refill (None: automatic), an int
-                     in [1, 1e6] whose buffers fit ``truck_env.steps.MAX_CHUNK_BYTES`` (1 GiB)
+                     in [1, 1e6] whose buffers fit ``truck_env.core.steps.MAX_CHUNK_BYTES`` (1 GiB)
 ``road_sampling``    ``"plant"`` (default: road sampled under the wheels at every plant step)
                      or ``"control_linear"`` (opt-in, faster: sampled at the control-step
                      boundaries and linear in time in between, folded exactly into the
                      control map; an approximation of the road input, see
-                     ``truck_env.fused.ROAD_SAMPLINGS`` and tests/test_env_road_sampling.py)
+                     ``truck_env.core.fused.ROAD_SAMPLINGS`` and tests/test_env_road_sampling.py)
 ``action_layout``    ``"wheels"`` (default: 6 entries, one per strut) or ``"axle_pairs"`` (3,
                      one per axle, equal on left and right: no roll authority; see
-                     ``truck_env.actuator.ACTION_LAYOUTS``)
+                     ``truck_env.spaces.ACTION_LAYOUTS``)
 ``render_mode``      None, "rgb_array" or "human"
 ==================== ============================================================================
 
@@ -46,7 +46,8 @@ Both envs take the same keyword arguments (unknown ones raise, naming them):
 
 Numbers are real numbers (int or float; a bool, a numeric string or a complex number is
 refused), finite and in the range given here or in the field's docstring; errors name the
-keyword (or field), the value and the allowed range (:func:`truck_env.params._check_range`).
+keyword (or field), the value and the allowed range
+(:func:`truck_env.physics.validation._check_range`).
 """
 
 from __future__ import annotations
@@ -56,26 +57,23 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from .actuator import (
+from .controllers import make_controller
+from .core.fused import ROAD_SAMPLINGS
+from .core.observation import DEFAULT_PREVIEW_SCALE_M, ObservationConfig
+from .core.reward import RewardWeights
+from .core.steps import MAX_CHUNK_STEPS, plant_steps_per_control
+from .core.termination import TerminationLimits
+from .episodes import DomainRandomization
+from .physics.actuator import (
     DEFAULT_FORCE_LIMIT_N,
     DEFAULT_RESIDUAL_SCALE,
     FORCE_LIMIT_RANGE_N,
     ActuatorParams,
     check_lag,
-    n_action,
 )
-from .episodes import DomainRandomization
-from .fused import ROAD_SAMPLINGS
-from .observation import DEFAULT_PREVIEW_SCALE_M, ObservationConfig
-from .params import (
-    MIN_PLANT_DT_S,
-    SimulationParams,
-    TruckParams,
-    _check_range,
-    check_bool,
-    check_int,
-)
-from .reward import RewardWeights
+from .physics.params import MIN_PLANT_DT_S, SimulationParams, TruckParams
+from .physics.sensor_errors import IDEAL, SensorErrors
+from .physics.validation import _check_range, check_bool, check_int
 from .scenarios import (
     DEFAULT_SCENARIO,
     SCENARIOS,
@@ -83,9 +81,7 @@ from .scenarios import (
     coerce_dataclass,
     make_scenario,
 )
-from .sensor_errors import IDEAL, SensorErrors
-from .steps import MAX_CHUNK_STEPS, plant_steps_per_control
-from .termination import TerminationLimits
+from .spaces import n_action
 
 RESET_OPTIONS = ("scenario", "scenario_kwargs", "road_seed", "randomization")
 RENDER_MODES = (None, "rgb_array", "human")
@@ -229,18 +225,13 @@ def _named(name: str, build: Any, **kwargs: Any) -> Any:
 
 
 def make_base_controller(config: EnvConfig, n_envs: int) -> Any:
-    """Resolve ``base_controller``: a baselines name (imported lazily here) or the object."""
+    """Resolve ``base_controller``: a registered name (:mod:`truck_env.controllers`) or the
+    object itself."""
     ctrl = config.base_controller
     if ctrl is None or not isinstance(ctrl, str):
         return ctrl
-    import baselines  # lazy: truck_env must not import baselines at import time
-
-    names = tuple(getattr(baselines, "CONTROLLERS", ()))
-    if ctrl not in names:
-        raise ValueError(f"base_controller = {ctrl!r}; allowed: None, an object, or one of "
-                         f"{names}")
-    return baselines.make_controller(ctrl, config.params, dt_s=config.params.sim.plant_dt_s,
-                                     n_envs=n_envs, **dict(config.controller_kwargs))
+    return make_controller(ctrl, config.params, config.params.sim.plant_dt_s, n_envs,
+                           **dict(config.controller_kwargs))
 
 
 @dataclass(frozen=True)

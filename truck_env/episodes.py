@@ -2,9 +2,9 @@
 
 :func:`sample_episode` turns a :class:`truck_env.scenarios.Scenario`, with the env's seeded
 generator and an optional :class:`DomainRandomization`, into a concrete :class:`EpisodeSpec`
-(the road object with its seed, the speed, the profiles, the mass scale, the actuator lag and
-the sensor error scales). Everything random is drawn from that one generator, in a fixed
-documented order, so a seed fixes the episode.
+(:mod:`truck_env.core.spec`: the road object with its seed, the speed, the profiles, the mass scale,
+the actuator lag and the sensor error scales). Everything random is drawn from that one
+generator, in a fixed documented order, so a seed fixes the episode.
 """
 
 from __future__ import annotations
@@ -16,10 +16,13 @@ from typing import Any
 
 import numpy as np
 
-from .actuator import MIN_LAG_S, check_lag
-from .params import TruckParams, _check_range
-from .profiles import ConstantFlow, FlowProfile, HoldAngle, PoseSchedule
-from .roads import ISO8608_GD_N0_M3, make_road
+from .core.spec import EpisodeSpec
+from .physics.actuator import MIN_LAG_S, check_lag
+from .physics.params import TruckParams
+from .physics.profiles import ConstantFlow, FlowProfile, HoldAngle, PoseSchedule
+from .physics.random_roads import ISO8608_GD_N0_M3
+from .physics.sensor_errors import MAX_DELAY_STEPS
+from .physics.validation import _check_range
 from .scenarios import (
     KMH_PER_M_S,
     RANDOM_ROAD_KINDS,
@@ -27,8 +30,8 @@ from .scenarios import (
     SEED_HIGH,
     Scenario,
     coerce_dataclass,
+    make_road,
 )
-from .sensor_errors import MAX_DELAY_STEPS
 
 Range = tuple[float, float] | None
 
@@ -75,8 +78,8 @@ class DomainRandomization:
     """Chassis and boom masses and the body inertias scaled together (e.g. payload, tank)."""
     actuator_lag_s: Range = None
     """Servo first-order time constant [s], in [0, 0.2], each end 0 or at least
-    ``actuator.MIN_LAG_S``; replaces the env's ``actuator_lag_s`` (truck_env.actuator). A draw
-    below ``MIN_LAG_S`` (only from a range starting at 0; probability MIN_LAG_S/high) is
+    ``actuator.MIN_LAG_S``; replaces the env's ``actuator_lag_s`` (truck_env.physics.actuator). A
+    draw below ``MIN_LAG_S`` (only from a range starting at 0; probability MIN_LAG_S/high) is
     taken as 0, the instant servo it cannot be told apart from."""
     sensor_noise_scale: Range = None
     """Factor on the env's sensor noise stds (``sensors``), in [0, 10]."""
@@ -129,30 +132,6 @@ class DomainRandomization:
                  ) -> DomainRandomization | None:
         """Accept an instance, a dict of its fields (unknown keys raise) or None."""
         return None if value is None else coerce_dataclass(cls, value, "randomization")
-
-
-@dataclass(frozen=True)
-class EpisodeSpec:
-    """Everything one truck's episode needs, concrete (no randomness left)."""
-
-    scenario: str
-    road: Any
-    road_seed: int | None
-    speed_m_s: float
-    start_distance_m: float
-    flow: FlowProfile
-    flow_scale: float
-    """The flow is ``flow_scale · flow(t)`` [L/s]."""
-    pose: PoseSchedule
-    duration_s: float
-    sprung_mass_scale: float
-    noise_seed: int
-    actuator_lag_s: float | None = None
-    """The servo lag of this episode [s]; None: the env's ``actuator_lag_s``."""
-    sensor_noise_scale: float = 1.0
-    sensor_bias_scale: float = 1.0
-    sensor_delay_steps: int | None = None
-    """None: the env's ``sensors.delay_steps``."""
 
 
 def _max_flow(flow: FlowProfile) -> float:
@@ -215,14 +194,3 @@ def sample_episode(scenario: Scenario, params: TruckParams, rng: np.random.Gener
             extra["sensor_delay_steps"] = int(rng.integers(lo, hi + 1))
     return EpisodeSpec(scenario.name, road, seed, speed_m_s, scenario.start_distance_m, flow,
                        scale, pose, scenario.duration_s, mass_scale, noise_seed, **extra)
-
-
-def scaled_params(params: TruckParams, sprung_mass_scale: float) -> TruckParams:
-    """Params with chassis and boom masses and the body inertias scaled by one factor."""
-    if sprung_mass_scale == 1.0:
-        return params
-    v, s = params.vehicle, sprung_mass_scale
-    vehicle = replace(v, chassis_mass_kg=v.chassis_mass_kg * s, boom_mass_kg=v.boom_mass_kg * s,
-                      pitch_inertia_kgm2=v.pitch_inertia_kgm2 * s,
-                      roll_inertia_kgm2=v.roll_inertia_kgm2 * s)
-    return params.with_changes(vehicle=vehicle)

@@ -12,9 +12,9 @@ fitted on as few of the paper's cells as possible (``docs/model.md``, section 10
   column).
 
 Every other cell (MADRC in Tables 2, 3 and 5, the rest of Table 3) is a prediction. The fitted
-numbers live in the data file ``truck_env/data/paper_calibration.json``, which the calibration
-script writes; the ``paper_*`` and ``bump_*`` scenarios and the ADRC-family gains default to
-them. The values the project assumed before the calibration stay reachable by name
+numbers live in the data file ``truck_env/physics/data/paper_calibration.json``, which the
+calibration script writes; the ``paper_*`` and ``bump_*`` scenarios and the ADRC-family gains
+default to them. The values the project assumed before the calibration stay reachable by name
 (:data:`ASSUMED_V0`, scenario kwarg ``calibration="assumed"``).
 """
 
@@ -26,7 +26,7 @@ from dataclasses import asdict, dataclass, fields
 from pathlib import Path
 from typing import Any
 
-from .params import _check_range
+from .validation import _check_range
 
 DATA_FILE = Path(__file__).resolve().parent / "data" / "paper_calibration.json"
 """Where ``python -m experiments.calibrate --write`` stores the fitted values."""
@@ -42,7 +42,7 @@ class PaperCalibration:
     """The open values of the paper's cases [SI units in the names]."""
 
     road_rms_m: float
-    """Rms elevation of the random road of Table 2 (``roads.WhiteNoiseRoad.rms_m``) [m]."""
+    """Rms elevation of the random road of Table 2 (``random_roads.WhiteNoiseRoad.rms_m``) [m]."""
     max_flow_lps: float
     """Spray maximum of the random-road and sine-road cases (Fig. 5a: 0 to this) [L/s]."""
     flow_period_s: float

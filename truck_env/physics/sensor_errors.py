@@ -1,6 +1,6 @@
 """What is wrong with real sensors: noise, a constant bias, a delay and quantisation.
 
-Every consumer of the measurement vector (Contract 1, :mod:`truck_env.sensors`) — a base
+Every consumer of the measurement vector (Contract 1, :mod:`truck_env.physics.sensors`) — a base
 controller at the plant rate, a user's controller, the observation — reads the same
 *measured* value, made from the true one at every plant step by :func:`measure`::
 
@@ -25,8 +25,8 @@ from typing import Any
 
 import numpy as np
 
-from .params import _check_range, check_int
 from .sensors import MEAS_NAMES, MEAS_SCALE, N_MEAS
+from .validation import _check_range, check_int
 
 MAX_DELAY_STEPS = 1000
 """Largest measurement delay [plant steps] (1 s at the default 1 ms step)."""
