@@ -17,13 +17,10 @@ observations through the same ``predict`` (Contract 3); each truck's record stop
 
 from __future__ import annotations
 
-import ctypes
-import re
 import sys
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -205,24 +202,6 @@ def rollout_batch(venv: Any, policy: Policy, slots: Sequence[Slot],
     return out
 
 
-_OPENBLAS_SET = ("scipy_openblas_set_num_threads64_", "scipy_openblas_set_num_threads",
-                 "openblas_set_num_threads64_", "openblas_set_num_threads")
-
-
-def _openblas_threads_api() -> tuple[Any, Any] | None:
-    """(set, get) of the OpenBLAS loaded by numpy, or None if not found (Linux /proc only)."""
-    maps = Path("/proc/self/maps")
-    if not maps.is_file():
-        return None
-    for lib_path in sorted(set(re.findall(r"(/\S*openblas\S*\.so\S*)", maps.read_text()))):
-        lib = ctypes.CDLL(lib_path)
-        for name in _OPENBLAS_SET:
-            get_name = name.replace("_set_", "_get_")
-            if hasattr(lib, name) and hasattr(lib, get_name):
-                return getattr(lib, name), getattr(lib, get_name)
-    return None
-
-
 @contextmanager
 def single_threaded_blas() -> Iterator[None]:
     """Run the block with one BLAS thread (and one torch thread if torch is loaded), then
@@ -233,19 +212,18 @@ def single_threaded_blas() -> Iterator[None]:
     does), and with two worker processes on two cores, or any other load, the threads
     contend: each product took ~6–8 ms instead of ~0.2 ms here. No-op for a library whose
     thread API is not found."""
-    api = _openblas_threads_api()
+    from truck_env.core.blas import BlasThreads
+
     torch = sys.modules.get("torch")
-    old_blas = int(api[1]()) if api is not None else None
     old_torch = int(torch.get_num_threads()) if torch is not None else None
-    if api is not None:
-        api[0](1)
     if torch is not None:
         torch.set_num_threads(1)
     try:
-        yield
+        # every loaded OpenBLAS (numpy's and scipy's: LQR's Riccati solution runs in
+        # scipy's, and rounds differently on 2 threads), as inside the vector env
+        with BlasThreads(1):
+            yield
     finally:
-        if api is not None:
-            api[0](old_blas)
         if torch is not None:
             torch.set_num_threads(old_torch)
 

@@ -74,10 +74,29 @@ def run_condition(cond: Condition, seeds: Sequence[int], controllers: Sequence[s
                   progress: Callable[[float], None] | None = None) -> tuple[list[Run], float]:
     """One batch: the baselines ``controllers`` (stacked) or the shipped ``agent`` on
     ``seeds`` under ``cond``; its runs and wall time [s]."""
-    from truck_env.config import build_config
-
     t0 = time.perf_counter()
     skw = tuple(sorted(cond.scenario_kwargs.items()))
+    # one BLAS thread from the controllers' design on (LQR's Riccati solution rounds
+    # differently with 2 threads: 1e-10 in the figures), so that the numbers do not depend
+    # on where the batch runs (a worker process, a Ray task with one thread, this process)
+    with single_threaded_blas():
+        policy, kwargs, base, slots = _batch_setup(cond, seeds, controllers, agent, skw)
+        venv = make_batch_env(env_id, slots, kwargs, base)
+        try:
+            trajs = rollout_batch(venv, policy, slots, progress)
+        finally:
+            venv.close()
+    runs = [Run(cond.name, s.controller, s.seed, summarise(t), t.terminated)
+            for s, t in zip(slots, trajs, strict=True)]
+    return runs, time.perf_counter() - t0
+
+
+def _batch_setup(cond: Condition, seeds: Sequence[int], controllers: Sequence[str],
+                 agent: str | None, skw: tuple[tuple[str, Any], ...]
+                 ) -> tuple[Any, dict[str, Any], Any, list[Slot]]:
+    """Policy, env kwargs, base controller and slots of one batch of :func:`run_condition`."""
+    from truck_env.config import build_config
+
     if agent is not None:
         policy: Any = _agent(agent)
         kwargs = {**dict(policy.env_kwargs), **EVAL_ENV_KWARGS, **env_kwargs_of(cond)}
@@ -90,15 +109,7 @@ def run_condition(cond: Condition, seeds: Sequence[int], controllers: Sequence[s
         cfg = build_config(**kwargs)
         base = stacked_controller(slots, cfg.params, cfg.params.sim.plant_dt_s)
         policy = ZeroResidualPolicy()
-    with single_threaded_blas():
-        venv = make_batch_env(env_id, slots, kwargs, base)
-        try:
-            trajs = rollout_batch(venv, policy, slots, progress)
-        finally:
-            venv.close()
-    runs = [Run(cond.name, s.controller, s.seed, summarise(t), t.terminated)
-            for s, t in zip(slots, trajs, strict=True)]
-    return runs, time.perf_counter() - t0
+    return policy, kwargs, base, slots
 
 
 def _task(args: tuple[Condition, tuple[int, ...], tuple[str, ...], str | None, str, Any]

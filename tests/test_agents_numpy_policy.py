@@ -181,12 +181,15 @@ def test_shipped_agent_numpy_equals_its_sb3_model_on_env_and_far_observations() 
 def test_batch_and_single_observation_give_the_same_action() -> None:
     policy = agents.load_pretrained()
     obs = _observations(policy, n=20)
-    batch, state = policy.predict(obs, state="s", episode_start=np.ones(20, bool))
-    assert state == "s" and batch.shape == (20, 3)
+    prev = obs[::-1].copy()  # a previous step's filter state (the shipped agent filters)
+    batch, state = policy.predict(obs, state=prev, episode_start=np.zeros(20, bool))
+    assert batch.shape == (20, 3)
     for i in range(20):
-        single = policy.predict(obs[i])[0]
+        single, s1 = policy.predict(obs[i], state=prev[i], episode_start=False)
         assert single.shape == (3,)
         np.testing.assert_allclose(single, batch[i], rtol=0, atol=1e-7)
+        if policy.obs_filter_alpha is not None:
+            np.testing.assert_allclose(s1, state[i], rtol=0, atol=1e-15)
     assert policy.predict(list(obs[0]))[0].shape == (3,)
 
 
