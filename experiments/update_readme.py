@@ -69,8 +69,15 @@ def main(argv: Sequence[str] | None = None) -> int:
     tables = relink_figures(tables, args.results, args.readme.parent / figures)
     tables = tables.replace(f"]({(args.readme.parent / figures).as_posix()}/",
                             f"]({figures.as_posix()}/")
-    args.readme.write_text(with_kwargs_table(splice(args.readme.read_text(), tables)))
+    readme = with_kwargs_table(splice(args.readme.read_text(), tables))
+    args.readme.write_text(readme)
     shutil.copyfile(args.results / FIGURE, args.readme.parent / figures / FIGURE)
+    # the README's own prose links harness figures too (paper_vs_ours, robustness): refresh
+    # every linked one that this run made, so that no figure is older than the tables
+    for link in PNG_LINK.findall(readme):
+        name = Path(link).name
+        if Path(link).parent == figures and (args.results / name).is_file():
+            shutil.copyfile(args.results / name, args.readme.parent / figures / name)
     return 0
 
 
