@@ -135,8 +135,9 @@ def preview_gains(params: TruckParams, dt_s: float, gains: LQRGains) -> tuple[np
 
 @dataclass(frozen=True)
 class _SpeedGains:
-    """Feedforward on the register at one speed: u_ff = Σ over windows of
-    ``h (6, 2, hi − lo)`` · register lags [lo, hi) of both tracks."""
+    """Feedforward on the register at one speed: u_ff = Σ over windows and both tracks t of
+    register lags [lo, hi) of track t ``@ h[t]``, ``h`` of shape (2, hi − lo, 6) (laid out
+    for two matrix products per window: einsum over the ~3,000 lags at 10 km/h was 4× slower)."""
 
     windows: tuple[tuple[int, int, np.ndarray], ...]
     n_lags: int
@@ -168,6 +169,8 @@ class PreviewLQRController(LQRController):
         self._reg = np.zeros((self.n_envs, 2, 0))
         self._pos = 0
         self._speed = np.full(self.n_envs, np.nan)
+        self._groups: list[tuple[_SpeedGains, slice | np.ndarray, float, np.ndarray]] = []
+        self._slow = np.zeros(0, dtype=np.intp)
         self.reset()
 
     # --------------------------------------------------------------- register and gains
@@ -203,7 +206,7 @@ class PreviewLQRController(LQRController):
             breaks = np.flatnonzero(np.diff(used) > 1)
             starts = np.r_[used[0], used[breaks + 1]]
             stops = np.r_[used[breaks], used[-1]] + 1
-            windows = [(int(a), int(b), np.ascontiguousarray(h[:, :, a:b]))
+            windows = [(int(a), int(b), np.ascontiguousarray(h[:, :, a:b].transpose(1, 2, 0)))
                        for a, b in zip(starts, stops, strict=True)]
         got = _SpeedGains(tuple(windows), n_lags, math.ceil(length / step) + 1)
         self._by_speed[speed] = got
@@ -254,24 +257,30 @@ class PreviewLQRController(LQRController):
         """(n, 6) [N]: −Σ_j K_j r_{k+j} from the register after taking in ``preview``."""
         p = self._p
         speed = preview[:, 0]
-        slow = speed < MIN_SPEED_M_S
-        fast_speeds = np.unique(speed[~slow])
-        for v in fast_speeds.tolist():
-            self._gains_at(v)  # may grow the register before the push
+        steady = np.array_equal(speed, self._speed)  # False after a reset (NaN)
+        if not steady:  # group the trucks by speed again (the register may grow first)
+            slow = speed < MIN_SPEED_M_S
+            groups = [(v, np.flatnonzero(speed == v)) for v in np.unique(speed[~slow]).tolist()]
+            for v, _ in groups:
+                self._gains_at(v)
+            self._groups = [(self._by_speed[v], slice(None) if len(rows) == self.n_envs
+                             else rows, v, rows) for v, rows in groups]
+            self._slow = np.flatnonzero(slow)
         if self._n_reg:
             self._push(preview[:, [p, 2 * p]])
         u = np.zeros((self.n_envs, N_WHEELS))
-        restart = ~(speed == self._speed)  # NaN after a reset compares unequal
-        for v in fast_speeds.tolist():
-            sg = self._by_speed[v]
-            rows = np.flatnonzero(speed == v)
-            for i in rows[restart[rows]].tolist():
-                self._fill(i, preview[i], sg, v * self.dt_s)
+        for sg, sel, v, rows in self._groups:
+            if not steady:
+                restart = ~(speed[rows] == self._speed[rows])  # NaN compares unequal
+                for i in rows[restart].tolist():
+                    self._fill(i, preview[i], sg, v * self.dt_s)
             for lo, hi, h in sg.windows:
-                u[rows] -= np.einsum("wtl,ntl->nw", h, self._window(lo, hi)[rows])
-        if slow.any():
-            u[slow] = -preview[slow][:, [1, 1 + p]] @ self._static_front.T
-        self._speed = speed.copy()
+                win = self._window(lo, hi)[sel]
+                u[sel] -= win[:, 0] @ h[0] + win[:, 1] @ h[1]
+        if self._slow.size:
+            u[self._slow] = -preview[self._slow][:, [1, 1 + p]] @ self._static_front.T
+        if not steady:
+            self._speed = speed.copy()
         return u
 
     def compute(self, meas: np.ndarray, preview: np.ndarray | None = None) -> np.ndarray:

@@ -21,7 +21,7 @@ RMS beside MADRC's.
 from __future__ import annotations
 
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -38,24 +38,33 @@ FORCE_MARGIN = 1.05
 MAX_CHEAPENINGS = 3
 
 
-def oracle_case(case: str, seeds: Sequence[int], madrc_force_rms_n: float,
-                group: str = "main") -> tuple[TaskResult, dict[str, Any]]:
-    """The oracle on one case at MADRC's force: its TaskResult and how it was priced."""
+def oracle_at_force(seeds: Sequence[int], madrc_force_rms_n: float, scenario: str,
+                    env_kwargs: Mapping[str, Any] | None = None,
+                    scenario_kwargs: Mapping[str, Any] | None = None) -> tuple[Any, float, list]:
+    """The oracle on ``seeds`` at the dearest bracket price whose force on the first seed(s)
+    reaches :data:`FORCE_MARGIN` × MADRC's: its ``OracleRun``, that price [1/kN] and the
+    bracket (``OracleRun`` per price tried)."""
     from .oracle_front import run_oracle_prices
 
-    t0 = time.perf_counter()
-    scenario = CASES[case].scenario
+    kw = {"env_kwargs": env_kwargs, "scenario_kwargs": scenario_kwargs}
     first = list(seeds[:BRACKET_SEEDS])
-    bracket = run_oracle_prices(first, BRACKET_PRICES_PER_KN, scenario)
+    bracket = run_oracle_prices(first, BRACKET_PRICES_PER_KN, scenario, **kw)
     need = FORCE_MARGIN * madrc_force_rms_n
     for _ in range(MAX_CHEAPENINGS):
         if any(r.point.force_rms_n >= need for r in bracket):
             break
         cheapest = min(r.force_price_per_kn for r in bracket)
-        bracket += run_oracle_prices(first, [0.1 * cheapest], scenario)
+        bracket += run_oracle_prices(first, [0.1 * cheapest], scenario, **kw)
     enough = [r for r in bracket if r.point.force_rms_n >= need]
     lam = max(r.force_price_per_kn for r in (enough or bracket))
-    run = run_oracle_prices(list(seeds), [lam], scenario)[0]
+    return run_oracle_prices(list(seeds), [lam], scenario, **kw)[0], lam, bracket
+
+
+def oracle_case(case: str, seeds: Sequence[int], madrc_force_rms_n: float,
+                group: str = "main") -> tuple[TaskResult, dict[str, Any]]:
+    """The oracle on one case at MADRC's force: its TaskResult and how it was priced."""
+    t0 = time.perf_counter()
+    run, lam, bracket = oracle_at_force(seeds, madrc_force_rms_n, CASES[case].scenario)
     sums = tuple(summarise(t, CASES[case].settle_s) for t in run.trajectories)
     task = TaskResult((group, case, ORACLE_KEY, ""), tuple(int(s) for s in seeds), sums,
                       tuple(t.terminated for t in run.trajectories),

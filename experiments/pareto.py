@@ -390,9 +390,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     t2 = time.perf_counter()
     table, front, record = build_tables(results, runs, notes)
     record["force_rms_plant_over_env_minus_1"] = {
-        **sampling_check(), "oracle_lq (per traced price)": {
-            r.force_price_per_kn: float(np.mean(r.plan_force_rms_n) / np.mean(r.force_rms_n)
-                                        - 1) for r in runs}}
+        **sampling_check(), "oracle_lq (per traced price; null: no force at that price)": {
+            r.force_price_per_kn: (float(np.mean(r.plan_force_rms_n) / np.mean(r.force_rms_n)
+                                         - 1) if np.mean(r.force_rms_n) > 0 else None)
+            for r in runs}}
     tables = [table, front]
     if not args.no_saturation:
         tables.append(saturation_check())

@@ -2,16 +2,18 @@
 point (issue 10.2).
 
 ``python -m experiments.robustness [--seeds N] [--conditions a,b] [--agents a,b] [--out DIR]
-[--jobs J] [--quick] [--ray [--address HOST:PORT]]`` runs each :mod:`experiments.conditions`
-condition on road seeds 0…N−1 (the held-out seeds, :data:`agents.seeds.HELD_OUT_ROAD_SEEDS`) for the
-baselines (a zero residual on each as the env's base controller, at the plant rate) and for every
-shipped agent (``agents.available_pretrained()``; its own env kwargs plus the condition's). Per
-controller and condition: J = Σ_c RMS_c / RMS_c,passive (passive on the same road in the same
-condition), force RMS, the ratio of mean J to MADRC's with a paired bootstrap 95 % interval over the
-roads, the roads won against MADRC, and the episodes that crossed a physical limit. Written as
+[--jobs J] [--quick] [--ray [--address HOST:PORT]] [--oracle]`` runs each
+:mod:`experiments.conditions` condition on road seeds 0…N−1 (the held-out seeds,
+:data:`agents.seeds.HELD_OUT_ROAD_SEEDS`) for the baselines (a zero residual on each as the
+env's base controller, at the plant rate) and for every shipped agent
+(``agents.available_pretrained()``; its own env kwargs plus the condition's). Per controller and
+condition: J = Σ_c RMS_c / RMS_c,passive (passive on the same road in the same condition), force
+RMS, the ratio of mean J to MADRC's with a paired bootstrap 95 % interval over the roads, the
+roads won against MADRC, and the episodes that crossed a physical limit. Written as
 ``robustness.{md,csv}``, ``robustness.json`` and the heatmap ``robustness.png``
 (:mod:`experiments.robustness_report`). ``--ray``: the batches as Ray tasks, same numbers
-(:mod:`experiments.robustness_ray`, ``docs/ray.md``).
+(:mod:`experiments.robustness_ray`, ``docs/ray.md``). ``--oracle``: the clairvoyant bound and
+the gap closed where the plant is the oracle's model (:mod:`experiments.robustness_oracle`).
 """
 
 from __future__ import annotations
@@ -43,8 +45,15 @@ from .metrics import summarise
 from .rollout import ZeroResidualPolicy
 
 ENV_ID = "FireTruckAttitude-v0"
-SUITE_CONTROLLERS = ("passive", "adrc", "madrc", "lqr", "lqr_ff")
-"""Baselines of the suite (passive is the J reference, MADRC the ratio's)."""
+SUITE_CONTROLLERS = ("passive", "adrc", "madrc", "lqr", "lqr_ff", "preview_lqr")
+"""Baselines of the suite (passive is the J reference, MADRC the ratio's). The clairvoyant
+oracle is not among them: it plans on the nominal linear plant, so it bounds only the
+conditions where the plant is that model, and there its ~1.3 s per episode would double the
+suite's time; ``--oracle`` adds it where it applies (:mod:`experiments.robustness_oracle`)."""
+OWN_BATCH = ("preview_lqr",)
+"""Baselines that read the road preview, run in a batch of their own: a batch holding one of
+them samples the preview for every truck at every plant step (nominal, 16 roads: the six
+baselines together 11.3 s, apart 2.4 s + 3.4 s)."""
 QUANTITIES = ("heave", "pitch", "roll")
 BOOTSTRAP = 2000
 """Paired bootstrap resamples of the roads for the ratio's interval."""
@@ -125,8 +134,11 @@ Batch = tuple[Condition, tuple[int, ...], tuple[str, ...], str | None]
 
 def suite_batches(conditions: Sequence[Condition], seeds: Sequence[int],
                   controllers: Sequence[str], agents: Sequence[str]) -> list[Batch]:
-    """The suite's batches: per condition one of the baselines and one per agent."""
-    tasks = [(c, tuple(seeds), tuple(controllers), None) for c in conditions]
+    """The suite's batches: per condition one of the baselines (and one of those in
+    :data:`OWN_BATCH`) and one per agent."""
+    groups = [g for g in ([x for x in controllers if x not in OWN_BATCH],
+                          [x for x in controllers if x in OWN_BATCH]) if g]
+    tasks = [(c, tuple(seeds), tuple(g), None) for c in conditions for g in groups]
     tasks += [(c, tuple(seeds), (), a) for c in conditions for a in agents]
     # the baselines' batches cost most (one Python call per block and plant step): first
     tasks.sort(key=lambda t: t[3] is not None)
@@ -282,6 +294,10 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                         "Ray with --jobs CPUs, or the cluster of --address")
     p.add_argument("--address", default=None,
                    help="with --ray: an existing Ray cluster, HOST:PORT of its head")
+    p.add_argument("--oracle", action="store_true",
+                   help="add the clairvoyant LQ bound and every controller's gap closed in the "
+                        "conditions whose plant is the oracle's model (experiments."
+                        "robustness_oracle; ~2 min more on 2 cores, in local processes)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p.parse_args(argv)
 
@@ -346,6 +362,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     else:
         runs, facts = run_suite([CONDITIONS[n] for n in names], list(seeds), agents=agents,
                                 jobs=args.jobs, progress=not args.no_progress)
+    if args.oracle:
+        from .robustness_oracle import oracle_runs
+
+        extra, facts["oracle"] = oracle_runs(runs, list(seeds), jobs=args.jobs or 2)
+        runs += extra
+        print(f"oracle: {len(extra)} episodes in {facts['oracle']['wall_time_s']:.1f} s",
+              file=sys.stderr)
     with staged_output(args.out, args.force) as tmp:
         paths = robustness_report.write(runs, facts, tmp)
     print(robustness_report.text(runs))

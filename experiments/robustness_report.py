@@ -13,6 +13,8 @@ import numpy as np
 from . import report
 from .cases import CONTROLLER_LABELS
 from .conditions import CONDITIONS, env_kwargs_of
+from .oracle_front import gap_closed
+from .oracle_rows import ORACLE_KEY
 from .robustness import Cell, Run, cells
 
 STROKE_LIMIT_M = 0.15
@@ -26,24 +28,38 @@ def _label(name: str) -> str:
 def table(runs: Sequence[Run]) -> report.Table:
     """One row per (condition, controller): J, force, ratios to MADRC with interval, wins."""
     rows = []
-    for c in cells(runs, STROKE_LIMIT_M):
+    cs = cells(runs, STROKE_LIMIT_M)
+    bound = oracle_j(cs)
+    for c in cs:
         lo, hi = c.interval()
+        gap = (100.0 * gap_closed(float(c.j.mean()), float(c.j_madrc.mean()),
+                                  bound[c.condition]) if c.condition in bound else "")
         rows.append((CONDITIONS[c.condition].label, _label(c.controller), c.j.size,
                      float(c.j.mean()), float(np.sqrt(np.mean(c.force_rms_n ** 2))) / 1e3,
-                     c.ratio, lo, hi, f"{c.wins}/{c.j.size}", c.force_ratio, c.crossed))
+                     c.ratio, lo, hi, f"{c.wins}/{c.j.size}", c.force_ratio, gap, c.crossed))
     n = len({r.seed for r in runs})
+    gap_note = (("gap closed [%]: 100 (J_MADRC − J) / (J_MADRC − J_oracle), the oracle priced "
+                 "at MADRC's force or above (a conservative share); only where the plant is the "
+                 "oracle's model, blank where it is not (lag, sensor errors, mass, full "
+                 "randomisation, everything).",) if bound else ())
     return report.Table(
         "robustness", f"Robustness suite: J and force against MADRC on {n} held-out roads",
         ("condition", "controller", "roads", "J", "force RMS [kN]", "J / J_MADRC",
-         "95% low", "95% high", "roads better than MADRC", "force / MADRC", "limit crossed"),
+         "95% low", "95% high", "roads better than MADRC", "force / MADRC", "gap closed [%]",
+         "limit crossed"),
         tuple(rows),
         notes=("J = sum over heave, pitch, roll of RMS / passive RMS on the same road in the "
-               "same condition (passive = 3).",
+               "same condition (passive = 3).", *gap_note,
                "J / J_MADRC: ratio of the mean J; interval: paired bootstrap over the roads "
                "(2000 resamples). Force: RMS over the roads of each road's force RMS.",
                f"limit crossed: episodes past the bump stop (±{1e3 * STROKE_LIMIT_M:g} mm) or "
                "with a tyre load < 0 (the linear model runs on).",
                *(f"{c.label}: {c.note}" for c in CONDITIONS.values() if c.note)))
+
+
+def oracle_j(cs: Sequence[Cell]) -> dict[str, float]:
+    """Mean oracle J per condition where the suite ran it (``--oracle``)."""
+    return {c.condition: float(c.j.mean()) for c in cs if c.controller == ORACLE_KEY}
 
 
 def matrix(runs: Sequence[Run]) -> report.Table:

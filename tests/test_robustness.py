@@ -66,3 +66,36 @@ def test_tiny_suite_runs_baselines_and_an_agent_and_writes_every_file(tmp_path) 
     doc = json.loads((tmp_path / "robustness.json").read_text())
     assert len(doc["cells"]) == len(cells) and doc["conditions"][0]["name"] == "nominal"
     assert "J / J_MADRC" in (tmp_path / "robustness.md").read_text()
+
+
+def test_suite_oracle_bounds_the_causal_controllers_where_the_plant_is_its_model() -> None:
+    """--oracle: run only where the plant is the oracle's model; there, priced at MADRC's
+    force or above, its J is below every causal controller's of no more force, its gap
+    closed is 100 % and MADRC's 0 %; elsewhere the gap column is blank."""
+    from experiments.oracle_rows import ORACLE_KEY
+    from experiments.robustness_oracle import oracle_condition, oracle_runs
+
+    conds = [CONDITIONS["nominal"], CONDITIONS["lag_20ms"]]
+    runs, _ = robustness.run_suite(conds, [0, 1], ("passive", "madrc", "lqr_ff"), jobs=1,
+                                   progress=False)
+    extra, facts = oracle_runs(runs, [0, 1], jobs=1)
+    assert {r.condition for r in extra} == {"nominal"} and len(extra) == 2
+    assert {r.controller for r in extra} == {ORACLE_KEY}
+    cells = {(c.condition, c.controller): c
+             for c in robustness.cells(runs + extra, robustness_report.STROKE_LIMIT_M)}
+    oracle = cells[("nominal", ORACLE_KEY)]
+    madrc = cells[("nominal", "madrc")]
+    assert np.mean(oracle.force_rms_n) >= np.mean(madrc.force_rms_n)
+    for name in ("madrc", "lqr_ff"):
+        c = cells[("nominal", name)]
+        if np.mean(c.force_rms_n) <= np.mean(oracle.force_rms_n):
+            assert oracle.j.mean() < c.j.mean()
+    table = robustness_report.table(runs + extra)
+    cols = table.columns
+    gap = {(r[0], r[1]): r[cols.index("gap closed [%]")] for r in table.rows}
+    assert gap[("nominal", "MADRC")] == pytest.approx(0.0, abs=1e-9)
+    assert gap[("nominal", "Oracle LQ (clairvoyant)")] == pytest.approx(100.0)
+    assert all(v == "" for (cond, _), v in gap.items() if cond != "nominal")
+    assert facts["conditions"]["nominal"]["force_price_per_kn"] > 0
+    with pytest.raises(ValueError, match="plant_known"):
+        oracle_condition(CONDITIONS["lag_20ms"], [0], 1000.0)

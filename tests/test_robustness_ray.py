@@ -30,7 +30,7 @@ def test_suite_on_ray_tasks_writes_the_numbers_of_the_plain_suite(tmp_path) -> N
     on_ray = _suite(tmp_path / "ray", "--ray", "--jobs", "2")
     assert on_ray["run"]["executor"] == "ray" and on_ray["run"]["jobs"] == 2
     assert "executor" not in plain["run"]
-    # 2 conditions x 2 roads x (5 baselines + the agent), every figure equal, not merely close
+    # 2 conditions x 2 roads x (the baselines + the agent), every figure equal, not merely close
     assert len(plain["runs"]) == 2 * 2 * (len(robustness.SUITE_CONTROLLERS) + 1)
     for key in ("runs", "cells", "table"):
         assert json.dumps(on_ray[key], sort_keys=True) == json.dumps(plain[key], sort_keys=True)

@@ -39,14 +39,17 @@ def substeps(sim: TruckSim, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
     out = sim.out
     meas = out[:, sim._sl_meas] if sensors is None else sim.seen
     last = sim.n_sub - 1
+    # the whole control step's previews in one pass: one road lookup instead of n
+    previews = controller_previews(sim) if ctrl is not None and sim._ctrl_preview.size \
+        else None
     for j in range(sim.n_sub):
         tail = tail_next if j == last else tail_now
         sig = tail[:, :N_SIG]
         if ctrl is None:
             base = sim._zero_base
         else:
-            if sim._ctrl_preview.size:
-                base = ctrl.compute(meas, controller_preview(sim, j))
+            if previews is not None:
+                base = ctrl.compute(meas, previews[:, j])
             else:
                 base = ctrl.compute(meas)
             if getattr(base, "shape", None) != sim._zero_base.shape or \
@@ -81,14 +84,15 @@ def substeps(sim: TruckSim, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
         out = sim.completer.complete(out, applied, sig, road, base, sim.static_tyre)
     return out
 
-def controller_preview(sim: TruckSim, j: int) -> np.ndarray:
-    """(N, 1 + 2P) [speed, left heights, right heights] [m/s, m] at the distances of
-    ``controller.preview_distances_m`` ahead of the front axle where plant step j of this
-    control step samples the road (distance 0 = the front wheels' coming road input)."""
+def controller_previews(sim: TruckSim) -> np.ndarray:
+    """(N, n, 1 + 2P) [speed, left heights, right heights] [m/s, m] at the distances of
+    ``controller.preview_distances_m`` ahead of the front axle where each plant step j < n of
+    this control step samples the road (distance 0 = the front wheels' coming road input)."""
     idx = np.arange(sim.n)
-    t = (sim.k.astype(float) * sim.control_dt + j * sim.dt)[:, None]
+    j = np.arange(sim.n_sub)
+    t = sim.k.astype(float)[:, None] * sim.control_dt + j * sim.dt  # (N, n) [s]
     front = sim.start_m[:, None] + sim.speed[:, None] * t
     roads = [sp.road if sp is not None else None for sp in sim.specs]
-    heights = preview_heights(sim.bank, roads, idx, front[..., None]
-                              + sim._ctrl_preview)[:, 0]
-    return np.concatenate((sim.speed[:, None], heights), axis=1)
+    heights = preview_heights(sim.bank, roads, idx, front[..., None] + sim._ctrl_preview)
+    speed = np.broadcast_to(sim.speed[:, None, None], (sim.n, sim.n_sub, 1))
+    return np.concatenate((speed, heights), axis=2)

@@ -1,0 +1,77 @@
+"""The clairvoyant bound in the robustness suite (issue 11.4), opt-in: ``--oracle``.
+
+In every condition whose plant is the nominal linear model the oracle plans on
+(``Condition.plant_known``: nominal, boom pose, flow ×0.5 and ×1.5, 5 and 20 km/h, ISO B, C
+and D), ``baselines.oracle_lq`` runs on the suite's roads, priced as in the main tables
+(:func:`experiments.oracle_rows.oracle_at_force`: its force RMS at least MADRC's in that
+condition), and enters the suite's cells as the controller ``"oracle_lq"``; the report then
+gives every controller's gap closed, (J_MADRC − J_x) / (J_MADRC − J_oracle). Under the other
+conditions (lag, sensor errors, mass, full randomisation, everything) the plant differs from
+the model the oracle knows, so its plan is no bound there and it is not run: the report says
+so. Cost: about 20 oracle episodes of ~1.3 s per condition (the price bracket on one road,
+then every road), ~2 min on 2 cores for the 9 conditions; hence opt-in.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import time
+from collections.abc import Sequence
+from concurrent.futures import ProcessPoolExecutor
+
+import numpy as np
+
+from .cases import EVAL_ENV_KWARGS
+from .conditions import CONDITIONS, Condition, env_kwargs_of
+from .metrics import summarise
+from .oracle_rows import ORACLE_KEY, oracle_at_force
+from .robustness import CASE, Run
+
+
+def oracle_condition(cond: Condition, seeds: Sequence[int], madrc_force_rms_n: float
+                     ) -> tuple[list[Run], float, float]:
+    """The oracle's runs on ``seeds`` under ``cond`` at MADRC's force [N] there, the price
+    used [1/kN] and the wall time [s]."""
+    if not cond.plant_known:
+        raise ValueError(f"condition {cond.name!r}: the plant is not the oracle's model "
+                         "(plant_known is False), so the oracle is no bound there")
+    t0 = time.perf_counter()
+    kwargs = {**EVAL_ENV_KWARGS, **env_kwargs_of(cond)}
+    run, lam, _ = oracle_at_force(list(seeds), madrc_force_rms_n, CASE, env_kwargs=kwargs,
+                                  scenario_kwargs=cond.scenario_kwargs)
+    runs = [Run(cond.name, ORACLE_KEY, int(s), summarise(t), t.terminated)
+            for s, t in zip(seeds, run.trajectories, strict=True)]
+    return runs, lam, time.perf_counter() - t0
+
+
+def _task(args: tuple[Condition, tuple[int, ...], float]) -> tuple[list[Run], float, float]:
+    return oracle_condition(*args)
+
+
+def oracle_runs(runs: Sequence[Run], seeds: Sequence[int], jobs: int = 2
+                ) -> tuple[list[Run], dict[str, object]]:
+    """The oracle in every plant-known condition that ``runs`` (the suite's) cover, priced at
+    that condition's MADRC force; its runs and facts (price and time per condition)."""
+    args = []
+    for name in dict.fromkeys(r.condition for r in runs):
+        cond = CONDITIONS[name]
+        madrc = [r.summary["force_rms"] for r in runs
+                 if r.condition == name and r.controller == "madrc"]
+        if cond.plant_known and madrc:
+            args.append((cond, tuple(int(s) for s in seeds), float(np.mean(madrc))))
+    t0 = time.perf_counter()
+    if jobs == 1 or len(args) < 2:
+        done = [_task(a) for a in args]
+    else:
+        ctx = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(min(jobs, len(args)), mp_context=ctx) as pool:
+            done = list(pool.map(_task, args))
+    out = [r for d in done for r in d[0]]
+    facts = {"wall_time_s": time.perf_counter() - t0,
+             "conditions": {a[0].name: {"madrc_force_rms_n": a[2], "force_price_per_kn": d[1],
+                                        "wall_time_s": d[2]}
+                            for a, d in zip(args, done, strict=True)}}
+    return out, facts
+
+
+__all__ = ["oracle_condition", "oracle_runs"]
