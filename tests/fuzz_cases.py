@@ -76,6 +76,7 @@ MAKE_OTHER: dict[str, str] = {
     "reward_weights": "any", "termination": "any", "sensors": "any",
     "sensor_noise_std": "any", "preview_distances_m": "any", "chunk_steps": "int",
     "render_mode": "any", "road_sampling": "any", "action_layout": "any",
+    "tyre_contact": "any",
 }
 NEEDS_BASE = {"residual_scale": "num", "include_base_force": "bool",
               "controller_kwargs": "any"}

@@ -38,6 +38,10 @@ Both envs take the same keyword arguments (unknown ones raise, naming them):
 ``action_layout``    ``"wheels"`` (default: 6 entries, one per strut) or ``"axle_pairs"`` (3,
                      one per axle, equal on left and right: no roll authority; see
                      ``truck_env.spaces.ACTION_LAYOUTS``)
+``tyre_contact``     ``"bilateral"`` (default: the paper's linear tyre, which can pull the wheel
+                     down) or ``"unilateral"`` (a tyre carries no tension: the wheel leaves the
+                     road and lands again; a lifted wheel then ends nothing, the plant-rate
+                     path runs; ``truck_env.physics.tyre_contact``)
 ``render_mode``      None, "rgb_array" or "human"
 ==================== ============================================================================
 
@@ -73,6 +77,7 @@ from .physics.actuator import (
 )
 from .physics.params import MIN_PLANT_DT_S, SimulationParams, TruckParams
 from .physics.sensor_errors import IDEAL, SensorErrors
+from .physics.tyre_contact import check_tyre_contact
 from .physics.validation import _check_range, check_bool, check_int
 from .scenarios import (
     DEFAULT_SCENARIO,
@@ -111,6 +116,7 @@ class EnvConfig:
     road_sampling: str = "plant"
     action_layout: str = "wheels"
     sensors: SensorErrors = IDEAL
+    tyre_contact: str = "bilateral"
 
     @property
     def max_delay_steps(self) -> int:
@@ -142,7 +148,8 @@ def build_config(scenario: str | Scenario = DEFAULT_SCENARIO,
                  preview_distances_m: tuple[float, ...] = (),
                  preview_scale_m: float = DEFAULT_PREVIEW_SCALE_M,
                  chunk_steps: int | None = None, render_mode: str | None = None,
-                 road_sampling: str = "plant", action_layout: str = "wheels") -> EnvConfig:
+                 road_sampling: str = "plant", action_layout: str = "wheels",
+                 tyre_contact: str = "bilateral") -> EnvConfig:
     """Validate the env's keyword arguments into an :class:`EnvConfig` (errors name the
     keyword argument, its value and what is allowed)."""
     params = TruckParams() if params is None else params
@@ -163,6 +170,7 @@ def build_config(scenario: str | Scenario = DEFAULT_SCENARIO,
     n_action(action_layout)  # validates
     if not isinstance(road_sampling, str) or road_sampling not in ROAD_SAMPLINGS:
         raise ValueError(f"road_sampling = {road_sampling!r}; allowed: {ROAD_SAMPLINGS}")
+    check_tyre_contact(tyre_contact)
     if render_mode not in RENDER_MODES:
         raise ValueError(f"render_mode = {render_mode!r}; allowed: {RENDER_MODES}")
     if sensors is not None and sensor_noise_std is not None:
@@ -199,7 +207,7 @@ def build_config(scenario: str | Scenario = DEFAULT_SCENARIO,
                                       preview_distances_m=preview_distances_m,
                                       preview_scale_m=preview_scale_m),
         chunk_steps=chunk_steps, render_mode=render_mode, road_sampling=road_sampling,
-        action_layout=action_layout, sensors=errors)
+        action_layout=action_layout, sensors=errors, tyre_contact=tyre_contact)
 
 
 def _mapping(name: str, value: Any) -> dict[str, Any]:

@@ -22,7 +22,8 @@ Episodes last the scenario's ``duration_s`` (10 s, i.e. 1000 steps at the defaul
 control step, also registered as ``max_episode_steps``) and start at rest in the static
 equilibrium for the road under the wheels and the initial jet. ``terminated`` when a physical
 limit is crossed; ``info["termination"]`` says which: ``"bump_stop"`` (|stroke| >
-``vehicle.stroke_limit_m``), ``"wheel_lift"`` (a tyre load < 0), ``"rollover"`` (lateral
+``vehicle.stroke_limit_m``), ``"wheel_lift"`` (a tyre load < 0; never with
+``tyre_contact="unilateral"``, where the wheel leaves the road and lands), ``"rollover"`` (lateral
 load-transfer ratio ≥ 1 or |roll| > 6°); "" otherwise (limits and the set of enabled causes:
 ``termination=`` kwarg, :class:`truck_env.core.termination.TerminationLimits`; ``{"enabled": ()}``
 runs every episode to its end). ``truncated`` at the end of the scenario. Note: at the
@@ -64,7 +65,7 @@ def make_sim(config: EnvConfig, n_envs: int, max_episode_steps: int | None = Non
                     chunk_steps=config.chunk_steps, max_episode_steps=max_episode_steps,
                     road_sampling=config.road_sampling, single=single,
                     sensors=config.sensors, max_delay_steps=config.max_delay_steps,
-                    lag_states=config.lag_states)
+                    lag_states=config.lag_states, tyre_contact=config.tyre_contact)
 
 
 def lookahead_m(config: EnvConfig) -> float:

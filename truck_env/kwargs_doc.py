@@ -58,6 +58,8 @@ KWARGS: dict[str, tuple[str, str, str]] = {
                       "road sampled every plant step, or linear over a control step"),
     "action_layout": ("-", "'wheels', 'axle_pairs'",
                       "one action per strut (6) or per axle (3, equal left and right)"),
+    "tyre_contact": ("-", "'bilateral', 'unilateral'",
+                     "linear tyre (the paper's), or one that leaves the road (no tension)"),
 }
 
 

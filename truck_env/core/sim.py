@@ -53,6 +53,7 @@ from ..physics.sensors import (
     N_LINEAR,
     N_MEAS,
 )
+from ..physics.tyre_contact import check_tyre_contact
 from ..physics.validation import check_int
 from .checks import non_finite_state
 from .fused import N_SIG, ROAD_SAMPLINGS, Layout, OutputSpec, PlantMaps, term_aggregator
@@ -96,7 +97,7 @@ class TruckSim:
                  max_episode_steps: int | None = None, lean: bool | None = None,
                  road_sampling: str = "plant", single: bool = False,
                  sensors: SensorErrors = IDEAL, max_delay_steps: int = 0,
-                 lag_states: bool = False) -> None:
+                 lag_states: bool = False, tyre_contact: str = "bilateral") -> None:
         self.params, self.n = params, int(n_envs)
         self.dt = params.sim.plant_dt_s
         self.n_sub = plant_steps_per_control(control_dt_s, self.dt)
@@ -123,7 +124,12 @@ class TruckSim:
         self.k_chunk = chunk_steps_for(chunk_steps, self.n, self._floats_per_step(
             single and self.n == 1, controller is not None, obs_config.n_preview))
         self.agg = term_aggregator(reward)
-        self._enabled = np.array([c in limits.enabled for c in TERMINATIONS[1:]])
+        # unilateral tyres: a wheel may leave the road, so a lifted wheel ends nothing
+        self.unilateral = check_tyre_contact(tyre_contact) == "unilateral"
+        self._kt = np.asarray(params.vehicle.tyre_stiffness_n_per_m, dtype=float)
+        self._enabled = np.array([c in limits.enabled and not (self.unilateral and
+                                                               c == "wheel_lift")
+                                  for c in TERMINATIONS[1:]])
         self.per_truck = False
         self.lean = self.n >= LEAN_MIN_ENVS if lean is None else bool(lean)
         self.lagged = actuator.has_lag or lag_states
@@ -181,7 +187,7 @@ class TruckSim:
         self._any_clipped = False
         self._make_views()
         # the single env's fast path (truck_env.core.sim_one): N = 1 with the wide product
-        fast = self.sensors is None and not self._ctrl_preview.size
+        fast = self.sensors is None and not self._ctrl_preview.size and not self.unilateral
         self.one = OneTruck(self) if single and self.n == 1 and not self.lean and fast else None
         self._last_terms: list[float] = [0.0] * (len(REWARD_TERMS) + 1)
 
@@ -284,7 +290,7 @@ class TruckSim:
             self.n_clipped[:] = 0
         self._any_clipped = clipped
         ext = self.ext_buf[p]
-        if self.controller is None and self.sensors is None:
+        if self.controller is None and self.sensors is None and not self.unilateral:
             inp = np.concatenate((self.out[:, :self.s], a,
                                   ext[:, :self._col_now] if self.lean else ext), axis=1)
             out = inp @ self._w_ctrl if not self.per_truck else self._apply(inp, self._w_ctrl)

@@ -1,10 +1,12 @@
 """The plant-rate path of :meth:`TruckSim.step <truck_env.core.sim.TruckSim.step>`.
 
-With a base controller (Contract 2) or imperfect sensors a control step is n plant steps, one
-product each: the controller is called at every plant instant on that instant's reading (and,
-if it asks for it, the road preview ahead of the front axle), its forces are checked, the
-residual added and saturated. Without either, ``TruckSim.step`` takes one fused product
-instead; the single env has its own N = 1 version (:mod:`truck_env.core.sim_one`).
+With a base controller (Contract 2), imperfect sensors or unilateral tyres a control step is n
+plant steps, one product each: the controller is called at every plant instant on that
+instant's reading (and, if it asks for it, the road preview ahead of the front axle), its forces
+are checked, the residual added and saturated; with unilateral tyres each step's road input is
+the effective road of :mod:`truck_env.physics.tyre_contact`. Without any of them,
+``TruckSim.step`` takes one fused product instead; the single env has its own N = 1 version
+(:mod:`truck_env.core.sim_one`).
 """
 
 from __future__ import annotations
@@ -14,8 +16,10 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..physics.params import N_WHEELS
-from ..physics.plant import N_JET, N_STATE
+from ..physics.plant import N_BODY, N_DOF, N_JET, N_STATE
+from ..physics.tyre_contact import effective_road_m
 from .checks import MAX_FORCE_SQ, checked_forces, non_finite_forces
+from .contact import contact_outputs
 from .fused import N_SIG
 from .refill import preview_heights
 
@@ -66,6 +70,9 @@ def substeps(sim: TruckSim, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
             road = (1.0 - wj) * ext[:, sim._sl_road0_ext] + wj * ext[:, sim._sl_road_ext]
         else:
             road = ext[:, N_JET + N_WHEELS * j:N_JET + N_WHEELS * (j + 1)]
+        if sim.unilateral:  # the road at which a lifted wheel's linear tyre carries nothing
+            true_road = road
+            road = effective_road_m(out[:, N_BODY:N_DOF], road, sim.static_tyre / sim._kt)
         if sim.lean:  # the narrow map has no rows for the pass-through base and tail
             inp = np.concatenate((out[:, :s], u, w, road), axis=1)
         else:
@@ -82,6 +89,8 @@ def substeps(sim: TruckSim, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
         sim.seen = meas
     if sim.lean:
         out = sim.completer.complete(out, applied, sig, road, base, sim.static_tyre)
+    if sim.unilateral:
+        contact_outputs(sim, out, true_road, road)
     return out
 
 def controller_previews(sim: TruckSim) -> np.ndarray:
