@@ -3,9 +3,13 @@
 Run: ``python -m experiments.bench_env [--repeats 5] [--blas-threads 1] [--quick]``
 
 Everything is measured in the same run, as the median over repeats of steps/s; every repeat
-runs long enough to include the env's chunk refills and episode resets. Targets (issue 3, on
-2 CPU cores): single env without base controller >= Pendulum-v1; with MADRC >= Pendulum/4;
-vector env at N = 4096 >= 5,000,000 env-steps/s without base, >= 500,000 with MADRC.
+runs long enough to include the env's chunk refills and episode resets. Targets (issue 15, on
+2 CPU cores): single env without base controller >= 1.5 x Pendulum-v1, with MADRC at the plant
+rate >= 1.0 x Pendulum-v1; vector env at N = 4096 >= 5,000,000 env-steps/s without base and
+>= 1,000,000 with MADRC; reset with domain randomisation <= 2 ms per truck. For scale the same
+run times a plain numpy float32 GEMM that folds 10 plant steps and 60 road samples per truck,
+(4096 x 84) @ (84 x 30), its input gathered from per-truck contiguous buffers, and prints our
+vector rates as a share of it. Rows "unilateral" use ``tyre_contact="unilateral"``.
 
 The vector env limits BLAS to one thread while it steps (its ``blas_threads=1`` default,
 truck_env.core.blas); ``--vector-blas-threads 0`` measures it with BLAS left alone.
@@ -28,7 +32,12 @@ import time
 from collections.abc import Callable
 
 TARGET_VECTOR_NONE = 5_000_000
-TARGET_VECTOR_MADRC = 500_000
+TARGET_VECTOR_MADRC = 1_000_000
+TARGET_SINGLE_NONE = 1.5
+"""× Pendulum-v1 (issue 15)."""
+TARGET_SINGLE_MADRC = 1.0
+TARGET_RESET_S = 2e-3
+"""Reset with domain randomisation, per truck [s]."""
 
 
 def _parse() -> argparse.Namespace:
@@ -118,16 +127,24 @@ def main() -> None:
     report("Pendulum-v1", pend)
     single = _single(lambda: gym.make("FireTruckAttitude-v0", **scen), int(20000 * q), r)
     report("FireTruckAttitude-v0 single, no base", single,
-           _verdict(single, pend, "Pendulum-v1"))
+           _verdict(single, TARGET_SINGLE_NONE * pend, f"{TARGET_SINGLE_NONE} x Pendulum-v1"))
     madrc = _single(lambda: gym.make("FireTruckAttitude-v0", base_controller="madrc", **scen),
                     int(3000 * q), r)
     report("FireTruckAttitude-v0 single, MADRC base", madrc,
-           _verdict(madrc, pend / 4, "Pendulum-v1 / 4"))
+           _verdict(madrc, TARGET_SINGLE_MADRC * pend, f"{TARGET_SINGLE_MADRC} x Pendulum-v1"))
+    uni = {"tyre_contact": "unilateral"}
+    for base in (None, "madrc"):
+        rate = _single(lambda b=base: gym.make("FireTruckAttitude-v0", base_controller=b,
+                                               **scen, **uni), int(3000 * q), r)
+        report(f"FireTruckAttitude-v0 single, {'MADRC base' if base else 'no base'}, "
+               "unilateral", rate)
     lin = {"road_sampling": "control_linear"}
     single_l = _single(lambda: gym.make("FireTruckAttitude-v0", **scen, **lin),
                        int(20000 * q), r)
     report("FireTruckAttitude-v0 single, no base, control_linear", single_l,
            _verdict(single_l, pend, "Pendulum-v1"))
+    gemm = _plain_gemm(4096, r)
+    report("plain float32 GEMM (4096x84)@(84x30), 10 plant steps", gemm, "for scale")
     for base in (None, "madrc"):
         for road in ("plant", "control_linear"):
             for n in (1, 64, 1024, 4096):
@@ -141,12 +158,57 @@ def main() -> None:
                 if n == 4096:
                     target = TARGET_VECTOR_NONE if base is None else TARGET_VECTOR_MADRC
                     note = _verdict(rate, target, f"{target:,}")
+                    note += f"; {rate / gemm:.3f} of the plain GEMM"
                 tag = "" if road == "plant" else ", control_linear"
                 report(f"vector N={n}, {'MADRC base' if base else 'no base'}{tag}", rate, note)
+        steps = max(60, int((120 if base is None else 60) * q))
+        rate = _vector(4096, steps, r, base_controller=base, tyre_contact="unilateral",
+                       blas_threads=vblas, **scen)
+        report(f"vector N=4096, {'MADRC base' if base else 'no base'}, unilateral", rate)
+    reset = _reset_time(256, r, blas_threads=vblas, **scen)
+    report("reset with domain randomisation, N=256 [trucks/s]", 1.0 / reset,
+           f"{reset * 1e3:.2f} ms per truck; " + _verdict(1.0 / reset, 1.0 / TARGET_RESET_S,
+                                                        f"{TARGET_RESET_S * 1e3:g} ms"))
     print("\n| case | median env-steps/s | note |\n|---|---:|---|")
     for name, rate, note in rows:
         print(f"| {name} | {rate:,.0f} | {note} |")
     _ceilings(4096, r, vblas)
+
+
+def _plain_gemm(n_envs: int, repeats: int, n_steps: int = 200) -> float:
+    """Env-steps/s of the reference kernel: per control step, gather each truck's state (24)
+    and its next 60 road samples (10 plant steps × 6 wheels) from per-truck contiguous
+    buffers into one float32 (N × 84) input and multiply by an (84 × 30) map."""
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    roads = rng.standard_normal((n_envs, n_steps * 60), dtype=np.float32)
+    w = 0.05 * rng.standard_normal((84, 30), dtype=np.float32)  # stable: no inf, no denormals
+    inp = np.zeros((n_envs, 84), dtype=np.float32)
+
+    def run(n: int) -> int:
+        for k in range(n):
+            j = (k % n_steps) * 60
+            inp[:, 24:] = roads[:, j:j + 60]
+            inp[:, :24] = (inp @ w)[:, :24]
+        return n * n_envs
+
+    return _rate(run, n_steps, repeats)
+
+
+def _reset_time(n_envs: int, repeats: int, **kwargs: object) -> float:
+    """Median seconds per truck of a reset of all N trucks with the default randomisation."""
+    import gymnasium as gym
+
+    venv = gym.make_vec("FireTruckAttitude-v0", num_envs=n_envs,
+                        vectorization_mode="vector_entry_point", randomization={}, **kwargs)
+    times = []
+    for k in range(max(repeats, 3)):
+        t0 = time.perf_counter()
+        venv.reset(seed=1000 * k)
+        times.append((time.perf_counter() - t0) / n_envs)
+    venv.close()
+    return statistics.median(times)
 
 
 def _ceilings(n_envs: int, repeats: int, blas_threads: int | None) -> None:

@@ -42,8 +42,9 @@ def oracle_at_force(seeds: Sequence[int], madrc_force_rms_n: float, scenario: st
                     env_kwargs: Mapping[str, Any] | None = None,
                     scenario_kwargs: Mapping[str, Any] | None = None) -> tuple[Any, float, list]:
     """The oracle on ``seeds`` at the dearest bracket price whose force on the first seed(s)
-    reaches :data:`FORCE_MARGIN` × MADRC's: its ``OracleRun``, that price [1/kN] and the
-    bracket (``OracleRun`` per price tried)."""
+    reaches :data:`FORCE_MARGIN` × MADRC's, cheapened tenfold while its mean force over all
+    ``seeds`` stays below MADRC's: its ``OracleRun``, that price [1/kN] and the bracket
+    (``OracleRun`` per price tried on the first seed)."""
     from .oracle_front import run_oracle_prices
 
     kw = {"env_kwargs": env_kwargs, "scenario_kwargs": scenario_kwargs}
@@ -57,7 +58,15 @@ def oracle_at_force(seeds: Sequence[int], madrc_force_rms_n: float, scenario: st
         bracket += run_oracle_prices(first, [0.1 * cheapest], scenario, **kw)
     enough = [r for r in bracket if r.point.force_rms_n >= need]
     lam = max(r.force_price_per_kn for r in (enough or bracket))
-    return run_oracle_prices(list(seeds), [lam], scenario, **kw)[0], lam, bracket
+    run = run_oracle_prices(list(seeds), [lam], scenario, **kw)[0]
+    # the bracket's seed can mislead (20 km/h: 1.0/kN gave 0.92 x MADRC's force over 16 roads):
+    # cheapen until the force over every seed reaches MADRC's, so J_oracle stays a bound there
+    for _ in range(MAX_CHEAPENINGS):
+        if run.point.force_rms_n >= madrc_force_rms_n:
+            break
+        lam *= 0.1
+        run = run_oracle_prices(list(seeds), [lam], scenario, **kw)[0]
+    return run, lam, bracket
 
 
 def oracle_case(case: str, seeds: Sequence[int], madrc_force_rms_n: float,

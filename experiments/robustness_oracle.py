@@ -8,8 +8,10 @@ condition), and enters the suite's cells as the controller ``"oracle_lq"``; the 
 gives every controller's gap closed, (J_MADRC − J_x) / (J_MADRC − J_oracle). Under the other
 conditions (lag, sensor errors, mass, full randomisation, everything) the plant differs from
 the model the oracle knows, so its plan is no bound there and it is not run: the report says
-so. Cost: about 20 oracle episodes of ~1.3 s per condition (the price bracket on one road,
-then every road), ~2 min on 2 cores for the 9 conditions; hence opt-in.
+so. Cost: the price bracket on one road, then every road (again, cheaper, where the force over
+the roads falls short of MADRC's): 144 oracle episodes in 384 s on 2 cores for the 9
+conditions and 16 roads (2026-12-21), about 5 s of CPU per road and condition with the
+brackets; hence opt-in.
 """
 
 from __future__ import annotations
