@@ -122,3 +122,16 @@ def test_no_import_cycles() -> None:
         if m not in state:
             visit(m)
 
+
+
+def test_no_generated_code() -> None:
+    """No module of truck_env or baselines builds code at run time (exec, eval, compile):
+    what runs is what the source says, and every object pickles."""
+    calls = []
+    for root in (PACKAGE, PACKAGE.parent / "baselines"):
+        for path in sorted(root.rglob("*.py")):
+            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+                if (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+                        and node.func.id in {"exec", "eval", "compile"}):
+                    calls.append(f"{path.name}:{node.lineno} {node.func.id}")
+    assert calls == []
