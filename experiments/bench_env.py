@@ -115,9 +115,9 @@ def main() -> None:
           f"{args.vector_blas_threads or 'BLAS left alone'}), scenario {args.scenario}, "
           f"median of {r}", flush=True)
 
-    def report(name: str, rate: float, note: str = "") -> None:
+    def report(name: str, rate: float, note: str = "", unit: str = "env-steps/s") -> None:
         rows.append((name, rate, note))
-        print(f"{name:52s} {rate:>12,.0f} env-steps/s  {note}", flush=True)
+        print(f"{name:52s} {rate:>12,.0f} {unit}  {note}", flush=True)
 
     vblas = args.vector_blas_threads or None
 
@@ -142,7 +142,7 @@ def main() -> None:
     single_l = _single(lambda: gym.make("FireTruckAttitude-v0", **scen, **lin),
                        int(20000 * q), r)
     report("FireTruckAttitude-v0 single, no base, control_linear", single_l,
-           _verdict(single_l, pend, "Pendulum-v1"))
+           _verdict(single_l, TARGET_SINGLE_NONE * pend, f"{TARGET_SINGLE_NONE} x Pendulum-v1"))
     gemm = _plain_gemm(4096, r)
     report("plain float32 GEMM (4096x84)@(84x30), 10 plant steps", gemm, "for scale")
     for base in (None, "madrc"):
@@ -168,7 +168,8 @@ def main() -> None:
     reset = _reset_time(256, r, blas_threads=vblas, **scen)
     report("reset with domain randomisation, N=256 [trucks/s]", 1.0 / reset,
            f"{reset * 1e3:.2f} ms per truck; " + _verdict(1.0 / reset, 1.0 / TARGET_RESET_S,
-                                                        f"{TARGET_RESET_S * 1e3:g} ms"))
+                                                        f"1 / {TARGET_RESET_S * 1e3:g} ms"),
+           unit="trucks/s   ")
     print("\n| case | median env-steps/s | note |\n|---|---:|---|")
     for name, rate, note in rows:
         print(f"| {name} | {rate:,.0f} | {note} |")
