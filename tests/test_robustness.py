@@ -99,3 +99,24 @@ def test_suite_oracle_bounds_the_causal_controllers_where_the_plant_is_its_model
     assert facts["conditions"]["nominal"]["force_price_per_kn"] > 0
     with pytest.raises(ValueError, match="plant_known"):
         oracle_condition(CONDITIONS["lag_20ms"], [0], 1000.0)
+
+
+@pytest.mark.slow
+def test_shipped_agent_meets_issue_10_bars_in_every_condition_on_held_out_roads() -> None:
+    """Issue 10.3 on the 16 held-out roads: J ≤ 0.85 × MADRC's in every condition and ≤ 0.75 ×
+    at nominal, force RMS ≤ 1.25 × MADRC's, a physical limit crossed only where MADRC does."""
+    from agents import available_pretrained
+    from agents.seeds import HELD_OUT_ROAD_SEEDS
+    from experiments.ship_robust import MAX_FORCE_RATIO, MAX_RATIO, NOMINAL_RATIO
+
+    agent = "residual_madrc"
+    assert agent in available_pretrained()
+    runs, _ = robustness.run_suite(list(CONDITIONS.values()), HELD_OUT_ROAD_SEEDS[:16],
+                                   ("passive", "madrc"), [agent], jobs=2, progress=False)
+    cells = [c for c in robustness.cells(runs, robustness_report.STROKE_LIMIT_M)
+             if c.controller == agent]
+    assert len(cells) == len(CONDITIONS)
+    for c in cells:
+        assert c.ratio <= (NOMINAL_RATIO if c.condition == "nominal" else MAX_RATIO), c
+        assert c.force_ratio <= MAX_FORCE_RATIO, c
+        assert c.crossed == 0 or c.madrc_crossed > 0, c
