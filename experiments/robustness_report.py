@@ -111,7 +111,9 @@ def heatmap(runs: Sequence[Run], path: Path) -> Path:
             grid[i, j] = c.ratio
             notes[i, j] = f"{c.ratio:.2f}\n{c.wins}/{c.j.size}"
     span = max(2.0, float(np.nanmax(np.abs(np.log(grid)))) if np.isfinite(grid).any() else 2.0)
-    fig, ax = plt.subplots(figsize=(1.0 + 0.62 * len(conds), 1.4 + 0.5 * len(ctrls)),
+    # at least 5 x 3 in: room for the labels and the colour bar on a grid of a few cells
+    fig, ax = plt.subplots(figsize=(max(5.0, 1.0 + 0.62 * len(conds)),
+                                    max(3.0, 1.4 + 0.5 * len(ctrls))),
                            layout="constrained")
     im = ax.imshow(grid, cmap="RdBu_r", norm=LogNorm(math.exp(-span), math.exp(span)),
                    aspect="auto")
