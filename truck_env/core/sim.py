@@ -22,7 +22,8 @@ no physics of its own:
   (``fused.linear_road_fold``; 2 samples per wheel and step instead of n, a smaller product);
   with a base controller the plant-rate samples are interpolated from the same two;
 * reward terms and termination codes from the fused outputs;
-* with a base controller or imperfect sensors, n plant-rate products per control step
+* with a base controller, imperfect sensors or unilateral tyres, n plant-rate products per
+  control step
   (:mod:`truck_env.core.sim_plant`); resets in :mod:`truck_env.core.sim_reset`, refills in
   :mod:`truck_env.core.sim_fill`, info dicts in :mod:`truck_env.core.sim_info`;
 * the single env (N = 1, wide product) steps through :mod:`truck_env.core.sim_one`: the same maps
