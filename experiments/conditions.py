@@ -3,8 +3,10 @@
 Each :class:`Condition` changes the Table 2 case (``paper_random`` with the calibrated values)
 in one respect — or all of them at once — through the env's public kwargs only, so that a user
 can rebuild any cell with ``gymnasium.make("FireTruckAttitude-v0", **condition.env_kwargs,
-scenario_kwargs=condition.scenario_kwargs)``. ``plant_known`` says whether the plant is the
-nominal linear model a model-based reference (the clairvoyant LQ bound) is designed on.
+scenario_kwargs=condition.scenario_kwargs)``. ``plant_known`` says whether the plant and the
+sensors are the nominal ones the model-based controllers are designed for (the clairvoyant
+bound, which reads each episode's own plant, applies more widely:
+``experiments.robustness_oracle.oracle_applies``).
 """
 
 from __future__ import annotations
@@ -45,7 +47,8 @@ class Condition:
     env_kwargs: Mapping[str, Any] = field(default_factory=dict)
     scenario_kwargs: Mapping[str, Any] = field(default_factory=dict)
     plant_known: bool = True
-    """False where the plant differs from the nominal linear model (lag, mass, sensors)."""
+    """False where the plant or the sensors differ from the nominal design point (lag, mass,
+    sensor errors, randomisation)."""
     note: str = ""
 
 

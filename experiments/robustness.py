@@ -47,9 +47,9 @@ from .rollout import ZeroResidualPolicy
 ENV_ID = "FireTruckAttitude-v0"
 SUITE_CONTROLLERS = ("passive", "adrc", "madrc", "lqr", "lqr_ff", "preview_lqr")
 """Baselines of the suite (passive is the J reference, MADRC the ratio's). The clairvoyant
-oracle is not among them: it plans on the nominal linear plant, so it bounds only the
-conditions where the plant is that model, and there its ~1.3 s per episode would double the
-suite's time; ``--oracle`` adds it where it applies (:mod:`experiments.robustness_oracle`)."""
+oracle is not among them: it bounds only the conditions without actuator lag, and there its
+price bracket and ~2–5 s of CPU per episode would multiply the suite's time; ``--oracle``
+adds it where it applies (:mod:`experiments.robustness_oracle`)."""
 OWN_BATCH = ("preview_lqr",)
 """Baselines that read the road preview, run in a batch of their own: a batch holding one of
 them samples the preview for every truck at every plant step (nominal, 16 roads: the six
@@ -296,8 +296,8 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                    help="with --ray: an existing Ray cluster, HOST:PORT of its head")
     p.add_argument("--oracle", action="store_true",
                    help="add the clairvoyant LQ bound and every controller's gap closed in the "
-                        "conditions whose plant is the oracle's model (experiments."
-                        "robustness_oracle; ~7 min more on 2 cores, in local processes)")
+                        "conditions without actuator lag (experiments."
+                        "robustness_oracle; ~11 min more on 2 cores, in local processes)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p.parse_args(argv)
 

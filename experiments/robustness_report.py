@@ -32,16 +32,18 @@ def table(runs: Sequence[Run]) -> report.Table:
     bound = oracle_j(cs)
     for c in cs:
         lo, hi = c.interval()
-        gap = (100.0 * gap_closed(float(c.j.mean()), float(c.j_madrc.mean()),
-                                  bound[c.condition]) if c.condition in bound else "")
+        jm = float(c.j_madrc.mean())
+        gap = (100.0 * gap_closed(float(c.j.mean()), jm, bound[c.condition])
+               if c.condition in bound and jm > bound[c.condition] else "")
         rows.append((CONDITIONS[c.condition].label, _label(c.controller), c.j.size,
                      float(c.j.mean()), float(np.sqrt(np.mean(c.force_rms_n ** 2))) / 1e3,
                      c.ratio, lo, hi, f"{c.wins}/{c.j.size}", c.force_ratio, gap, c.crossed))
     n = len({r.seed for r in runs})
     gap_note = (("gap closed [%]: 100 (J_MADRC − J) / (J_MADRC − J_oracle), the oracle priced "
-                 "at MADRC's force or above (a conservative share); only where the plant is the "
-                 "oracle's model, blank where it is not (lag, sensor errors, mass, full "
-                 "randomisation, everything).",) if bound else ())
+                 "at MADRC's force or above, so the share is at or below the one against the "
+                 "optimum at MADRC's force; above 100 % a controller uses more force than that "
+                 "and beats that optimum. Blank where an actuator lag makes the plant another "
+                 "than the oracle plans on (lag, everything).",) if bound else ())
     return report.Table(
         "robustness", f"Robustness suite: J and force against MADRC on {n} held-out roads",
         ("condition", "controller", "roads", "J", "force RMS [kN]", "J / J_MADRC",

@@ -84,6 +84,23 @@ def test_tall_bump_lifts_a_wheel_which_lands_again_with_finite_states() -> None:
     assert np.all(np.isfinite(obs))
 
 
+def test_a_truck_with_every_wheel_in_the_air_is_no_rollover_and_lands() -> None:
+    """Dropped from 5 cm in the env (state raised after the reset): all six loads are 0 at
+    the first step, which is no load transfer (0/0), so the episode runs on and lands."""
+    env = gym.make(ENV_ID, scenario="flat_jet", scenario_kwargs={"flow_lps": 0.0},
+                   tyre_contact="unilateral")
+    env.reset(seed=0)
+    sim = env.unwrapped.sim
+    sim.out[0, 0] += 0.05
+    sim.out[0, N_BODY:N_DOF] += 0.05
+    loads = []
+    for _ in range(200):
+        _, _, term, _, info = env.step(np.zeros(6))
+        loads.append(sim.tyre[0].copy())
+        assert not term, info["termination"]
+    assert np.all(loads[0] == 0.0) and np.all(loads[-1] > 0.0)
+
+
 def test_unilateral_equals_the_linear_model_exactly_while_no_wheel_lifts() -> None:
     """Law: the effective road is the road while every tyre is loaded, so the plant-rate
     path gives MADRC's episode (observations bit for bit; the loads to rounding, as the

@@ -6,7 +6,8 @@ margins built from them describe that effective road. :func:`contact_outputs` re
 from the true road: each tyre's load ``max(0, F0 − k_t (z_w − z_r))`` at the end of the step,
 the road the wheels are over, the wheel-lift margins (``min_tyre_force_n − load``; the
 ``wheel_lift`` termination is off with this option) and the load-transfer margins of the
-rollover check, which a wheel in the air does change.
+rollover check, which a wheel in the air does change (a truck with all six wheels in the air
+has no load to transfer: no rollover by load transfer, the roll-angle check still applies).
 """
 
 from __future__ import annotations
@@ -48,5 +49,11 @@ def contact_outputs(sim: TruckSim, out: np.ndarray, road_m: np.ndarray,
     left = tyre[:, _LEFT].sum(axis=1)
     right = tyre[:, _RIGHT].sum(axis=1)
     ratio = sim.limits.max_load_transfer_ratio * (left + right)
-    margin[:, _TRANSFER] = np.stack(((left - right) - ratio, (right - left) - ratio), axis=1)
+    transfer = np.stack(((left - right) - ratio, (right - left) - ratio), axis=1)
+    # all six wheels in the air: no load to transfer (0/0), so no rollover by load transfer
+    # (the roll-angle check still applies); inside the limit by the static load's margin
+    airborne = (left + right) <= 0.0
+    transfer[airborne] = -sim.limits.max_load_transfer_ratio * sim.static_tyre[rows][
+        airborne].sum(axis=1, keepdims=True)
+    margin[:, _TRANSFER] = transfer
     out[rows] = o

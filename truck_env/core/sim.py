@@ -27,7 +27,8 @@ no physics of its own:
   (:mod:`truck_env.core.sim_plant`); resets in :mod:`truck_env.core.sim_reset`, refills in
   :mod:`truck_env.core.sim_fill`, info dicts in :mod:`truck_env.core.sim_info`;
 * the single env (N = 1, wide product) steps through :mod:`truck_env.core.sim_one`: the same maps
-  with one 1-D product and the small derived quantities in plain Python.
+  with one 1-D product and the small derived quantities in plain Python (not with sensor
+  errors, a controller that reads the road preview, or unilateral tyres: the batched path).
 
 Time grid: control step k covers t ∈ [kT, (k+1)T); plant sub-step j samples the road at
 t = kT + j·dt (default; ``control_linear``: (1 − j/n)·z(kT) + (j/n)·z((k+1)T));
