@@ -5,8 +5,8 @@ in one respect — or all of them at once — through the env's public kwargs on
 can rebuild any cell with ``gymnasium.make("FireTruckAttitude-v0", **condition.env_kwargs,
 scenario_kwargs=condition.scenario_kwargs)``. ``plant_known`` says whether the plant and the
 sensors are the nominal ones the model-based controllers are designed for (the clairvoyant
-bound, which reads each episode's own plant, applies more widely:
-``experiments.robustness_oracle.oracle_applies``).
+bound, which reads each episode's own plant, applies more widely: wherever there is no lag and
+the sensors are exact, ``experiments.robustness_oracle.oracle_applies``).
 """
 
 from __future__ import annotations

@@ -47,7 +47,7 @@ from .rollout import ZeroResidualPolicy
 ENV_ID = "FireTruckAttitude-v0"
 SUITE_CONTROLLERS = ("passive", "adrc", "madrc", "lqr", "lqr_ff", "preview_lqr")
 """Baselines of the suite (passive is the J reference, MADRC the ratio's). The clairvoyant
-oracle is not among them: it bounds only the conditions without actuator lag, and there its
+oracle is not among them: it bounds only the conditions without lag or sensor errors, and its
 price bracket and ~2–5 s of CPU per episode would multiply the suite's time; ``--oracle``
 adds it where it applies (:mod:`experiments.robustness_oracle`)."""
 OWN_BATCH = ("preview_lqr",)
@@ -296,8 +296,8 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
                    help="with --ray: an existing Ray cluster, HOST:PORT of its head")
     p.add_argument("--oracle", action="store_true",
                    help="add the clairvoyant LQ bound and every controller's gap closed in the "
-                        "conditions without actuator lag (experiments."
-                        "robustness_oracle; ~11 min more on 2 cores, in local processes)")
+                        "conditions without lag or sensor errors (experiments."
+                        "robustness_oracle; ~8 min more on 2 cores, in local processes)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p.parse_args(argv)
 

@@ -1,18 +1,21 @@
 """The clairvoyant bound in the robustness suite (issue 11.4), opt-in: ``--oracle``.
 
 ``baselines.oracle_lq`` plans each episode on the linear plant of that episode — it reads the
-episode's mass scale, speed, road, flow and pose from its spec, and it reads no sensor — so its
-plan is exact, and its J a bound, in every condition whose plant has no actuator lag
-(:func:`oracle_applies`): the 16 conditions other than the four lags and "everything" (sensor
-noise, bias and delay change what the causal controllers see, not the plant). There it runs
-on the suite's roads, priced as in the main tables (:func:`experiments.oracle_rows.
-oracle_at_force`: its force RMS at least MADRC's in that condition), and enters the suite's
-cells as the controller ``"oracle_lq"``; the report then gives every controller's gap closed,
-(J_MADRC − J_x) / (J_MADRC − J_oracle). Under a lag the plant is not the one it plans on
-(``oracle_lq`` refuses it), so it is not run and the report says so. Cost: the price bracket
+episode's mass scale, speed, road, flow and pose from its spec — and replays the plan with a
+correction on the *measured* state (``OracleLQController.compute``: the replay gain that keeps
+it on the plan to rounding). So its J is the clairvoyant optimum, and a bound, exactly where
+the plant has no actuator lag and the sensors are exact (:func:`oracle_applies`): 12 of the 21
+conditions (nominal, mass ±10 %, boom pose, flow ×0.5 and ×1.5, 5 and 20 km/h, ISO B, C and D,
+full randomisation). Under sensor noise, bias or delay its correction would act on wrong
+readings (measured: J 0.33 instead of 0.08 under the realistic noise), and under a lag the
+plant is another than the one it plans on (``oracle_lq`` refuses it); there it is not run and
+the report says so. Where it runs it is priced as in the main tables
+(:func:`experiments.oracle_rows.oracle_at_force`: its force RMS at least MADRC's in that
+condition) and enters the suite's cells as the controller ``"oracle_lq"``; the report then gives
+every controller's gap closed, (J_MADRC − J_x) / (J_MADRC − J_oracle). Cost: the price bracket
 on one road, then every road (again, cheaper, where the force over the roads falls short of
-MADRC's): 357 s on 2 cores for the 9 speed, road, flow and pose conditions and 16 roads
-(2026-12-21), about 5 s of CPU per road and condition with the brackets; hence opt-in.
+MADRC's): about 5 s of CPU per road and condition with the brackets, ~8 min on 2 cores for the
+12 conditions and 16 roads; hence opt-in.
 """
 
 from __future__ import annotations
@@ -32,12 +35,13 @@ from .robustness import CASE, Run
 
 
 def oracle_applies(cond: Condition) -> bool:
-    """Whether the oracle's plan is exact under ``cond``: no actuator lag, fixed or drawn."""
+    """Whether the oracle's J is the optimum under ``cond``: no actuator lag (fixed or drawn)
+    and exact sensors (no noise, bias, quantisation or delay)."""
     from truck_env.config import build_config
 
     cfg = build_config(scenario=CASE, scenario_kwargs=dict(cond.scenario_kwargs),
                        **{**EVAL_ENV_KWARGS, **env_kwargs_of(cond)})
-    return not cfg.lag_states
+    return not cfg.lag_states and cfg.sensors.ideal and cfg.max_delay_steps == 0
 
 
 def oracle_condition(cond: Condition, seeds: Sequence[int], madrc_force_rms_n: float
@@ -45,8 +49,8 @@ def oracle_condition(cond: Condition, seeds: Sequence[int], madrc_force_rms_n: f
     """The oracle's runs on ``seeds`` under ``cond`` at MADRC's force [N] there, the price
     used [1/kN] and the wall time [s]."""
     if not oracle_applies(cond):
-        raise ValueError(f"condition {cond.name!r} has an actuator lag: the plant is not the "
-                         "one the oracle plans on, so it is no bound there")
+        raise ValueError(f"condition {cond.name!r} has an actuator lag or sensor errors: the "
+                         "oracle's plan is not the optimum there, so it is no bound")
     t0 = time.perf_counter()
     kwargs = {**EVAL_ENV_KWARGS, **env_kwargs_of(cond)}
     run, lam, _ = oracle_at_force(list(seeds), madrc_force_rms_n, CASE, env_kwargs=kwargs,

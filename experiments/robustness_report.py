@@ -42,8 +42,8 @@ def table(runs: Sequence[Run]) -> report.Table:
     gap_note = (("gap closed [%]: 100 (J_MADRC − J) / (J_MADRC − J_oracle), the oracle priced "
                  "at MADRC's force or above, so the share is at or below the one against the "
                  "optimum at MADRC's force; above 100 % a controller uses more force than that "
-                 "and beats that optimum. Blank where an actuator lag makes the plant another "
-                 "than the oracle plans on (lag, everything).",) if bound else ())
+                 "and beats that optimum. Blank where the oracle is no bound: an actuator lag "
+                 "or sensor errors (lag, noise, bias, delay, everything).",) if bound else ())
     return report.Table(
         "robustness", f"Robustness suite: J and force against MADRC on {n} held-out roads",
         ("condition", "controller", "roads", "J", "force RMS [kN]", "J / J_MADRC",

@@ -97,13 +97,14 @@ def test_suite_oracle_bounds_the_causal_controllers_where_the_plant_is_its_model
     assert gap[("nominal", "Oracle LQ (clairvoyant)")] == pytest.approx(100.0)
     assert all(v == "" for (cond, _), v in gap.items() if cond != "nominal")
     assert facts["conditions"]["nominal"]["force_price_per_kn"] > 0
-    with pytest.raises(ValueError, match="actuator lag"):
+    with pytest.raises(ValueError, match="actuator lag or sensor errors"):
         oracle_condition(CONDITIONS["lag_20ms"], [0], 1000.0)
-    # the oracle reads each episode's own plant and no sensor: only a lag takes it off
+    # it reads each episode's own plant; a lag or a sensor error takes it off
     from experiments.robustness_oracle import oracle_applies
 
     off = {n for n, c in CONDITIONS.items() if not oracle_applies(c)}
-    assert off == {"lag_5ms", "lag_10ms", "lag_20ms", "lag_40ms", "everything"}
+    assert off == {"lag_5ms", "lag_10ms", "lag_20ms", "lag_40ms", "noise", "noise_3x",
+                   "bias", "delay_5ms", "everything"}
 
 
 @pytest.mark.slow
