@@ -297,7 +297,7 @@ def parse_args(argv: Sequence[str] | None) -> argparse.Namespace:
     p.add_argument("--oracle", action="store_true",
                    help="add the clairvoyant LQ bound and every controller's gap closed in the "
                         "conditions without lag or sensor errors (experiments."
-                        "robustness_oracle; ~8 min more on 2 cores, in local processes)")
+                        "robustness_oracle; ~9 min more on 2 cores, in local processes)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     return p.parse_args(argv)
 

@@ -14,8 +14,8 @@ the report says so. Where it runs it is priced as in the main tables
 condition) and enters the suite's cells as the controller ``"oracle_lq"``; the report then gives
 every controller's gap closed, (J_MADRC − J_x) / (J_MADRC − J_oracle). Cost: the price bracket
 on one road, then every road (again, cheaper, where the force over the roads falls short of
-MADRC's): about 5 s of CPU per road and condition with the brackets, ~8 min on 2 cores for the
-12 conditions and 16 roads; hence opt-in.
+MADRC's): about 5 s of CPU per road and condition with the brackets, 517 s on 2 cores for the
+12 conditions and 16 roads (2026-12-21); hence opt-in.
 """
 
 from __future__ import annotations
