@@ -16,19 +16,12 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..physics.params import N_WHEELS
 from ..physics.plant import N_BODY, N_DOF
 from ..physics.tyre_contact import tyre_loads_n
-from .fused import _LEFT, _RIGHT
+from .fused import _LEFT, _RIGHT, MARGIN_LIFT, MARGIN_TRANSFER
 
 if TYPE_CHECKING:
     from .sim import TruckSim
-
-_LIFT = slice(2 * N_WHEELS, 3 * N_WHEELS)
-"""Margin columns min_tyre_force_n − load (after ±stroke − limit, 2 × 6; fused.MARGINS)."""
-_TRANSFER = slice(3 * N_WHEELS + 2, 3 * N_WHEELS + 4)
-"""Margin columns of the load transfer ((l − r) − ratio (l + r) and its mirror)."""
-
 
 def contact_outputs(sim: TruckSim, out: np.ndarray, road_m: np.ndarray,
                     effective_m: np.ndarray) -> None:
@@ -45,7 +38,7 @@ def contact_outputs(sim: TruckSim, out: np.ndarray, road_m: np.ndarray,
     o[:, sim._sl_tyre] = tyre
     o[:, sim._sl_road] = road_m[rows]
     margin = o[:, sim._sl_margin]  # a view of o: written through
-    margin[:, _LIFT] = sim.limits.min_tyre_force_n - tyre
+    margin[:, MARGIN_LIFT] = sim.limits.min_tyre_force_n - tyre
     left = tyre[:, _LEFT].sum(axis=1)
     right = tyre[:, _RIGHT].sum(axis=1)
     ratio = sim.limits.max_load_transfer_ratio * (left + right)
@@ -55,5 +48,5 @@ def contact_outputs(sim: TruckSim, out: np.ndarray, road_m: np.ndarray,
     airborne = (left + right) <= 0.0
     transfer[airborne] = -sim.limits.max_load_transfer_ratio * sim.static_tyre[rows][
         airborne].sum(axis=1, keepdims=True)
-    margin[:, _TRANSFER] = transfer
+    margin[:, MARGIN_TRANSFER] = transfer
     out[rows] = o

@@ -50,6 +50,10 @@ N_FEAT = 3 + 2 * N_WHEELS
 N_MARGIN = 4 * N_WHEELS - 2
 """Limit margins (< 0 inside the limits): ±stroke − limit (12), min load − load (6),
 ±roll − max roll (2), ±(ΣF_L − ΣF_R) − r·ΣF (2)."""
+MARGIN_LIFT = slice(2 * N_WHEELS, 3 * N_WHEELS)
+"""Margin columns min load − load."""
+MARGIN_TRANSFER = slice(3 * N_WHEELS + 2, 4 * N_WHEELS - 2)
+"""Margin columns ±(ΣF_L − ΣF_R) − r·ΣF."""
 _LEFT = np.array([0, 2, 4])
 _RIGHT = np.array([1, 3, 5])
 

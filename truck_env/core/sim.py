@@ -23,9 +23,8 @@ no physics of its own:
   with a base controller the plant-rate samples are interpolated from the same two;
 * reward terms and termination codes from the fused outputs;
 * with a base controller, imperfect sensors or unilateral tyres, n plant-rate products per
-  control step
-  (:mod:`truck_env.core.sim_plant`); resets in :mod:`truck_env.core.sim_reset`, refills in
-  :mod:`truck_env.core.sim_fill`, info dicts in :mod:`truck_env.core.sim_info`;
+  control step (:mod:`truck_env.core.sim_plant`); resets in :mod:`truck_env.core.sim_reset`,
+  refills in :mod:`truck_env.core.sim_fill`, info dicts in :mod:`truck_env.core.sim_info`;
 * the single env (N = 1, wide product) steps through :mod:`truck_env.core.sim_one`: the same maps
   with one 1-D product and the small derived quantities in plain Python (not with sensor
   errors, a controller that reads the road preview, or unilateral tyres: the batched path).
@@ -134,7 +133,6 @@ class TruckSim:
                                   for c in TERMINATIONS[1:]])
         self.per_truck = False
         self.lean = self.n >= LEAN_MIN_ENVS if lean is None else bool(lean)
-        self.lagged = actuator.has_lag or lag_states
         self.completer = LeanCompleter(self.lay_c, self.spec,
                                        np.asarray(params.vehicle.tyre_stiffness_n_per_m))
         self._col_now = N_JET + N_WHEELS * self.n_road  # ext column of [sig(k) | 1]

@@ -46,6 +46,8 @@ def substeps(sim: TruckSim, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
     # the whole control step's previews in one pass: one road lookup instead of n
     previews = controller_previews(sim) if ctrl is not None and sim._ctrl_preview.size \
         else None
+    # unilateral tyres: each truck's static tyre deflection δ0 [m], once per control step
+    reach = sim.static_tyre / sim._kt if sim.unilateral else None
     for j in range(sim.n_sub):
         tail = tail_next if j == last else tail_now
         sig = tail[:, :N_SIG]
@@ -72,7 +74,7 @@ def substeps(sim: TruckSim, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
             road = ext[:, N_JET + N_WHEELS * j:N_JET + N_WHEELS * (j + 1)]
         if sim.unilateral:  # the road at which a lifted wheel's linear tyre carries nothing
             true_road = road
-            road = effective_road_m(out[:, N_BODY:N_DOF], road, sim.static_tyre / sim._kt)
+            road = effective_road_m(out[:, N_BODY:N_DOF], road, reach)
         if sim.lean:  # the narrow map has no rows for the pass-through base and tail
             inp = np.concatenate((out[:, :s], u, w, road), axis=1)
         else:
