@@ -23,6 +23,7 @@ from .fused import _LEFT, _RIGHT, MARGIN_LIFT, MARGIN_TRANSFER
 if TYPE_CHECKING:
     from .sim import TruckSim
 
+
 def contact_outputs(sim: TruckSim, out: np.ndarray, road_m: np.ndarray,
                     effective_m: np.ndarray) -> None:
     """Rewrite, in place, the tyre loads, road and their margins in the fused outputs ``out``
