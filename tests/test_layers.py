@@ -1,7 +1,8 @@
 """The package's layers (docs/architecture.md), read from the source with ``ast``.
 
 * ``truck_env.physics`` imports only physics (and the standard library, numpy, scipy);
-* ``truck_env.core`` imports only physics and core (no Gymnasium, nothing of the env layer);
+* ``truck_env.core`` imports only physics and core (no Gymnasium, nothing of the env layer),
+  and of third-party packages also numba (its compiled loops) and the optional threadpoolctl;
 * no module of truck_env imports ``baselines``, ``agents`` or ``experiments``, not even lazily
   inside a function (controllers come in through :mod:`truck_env.controllers`);
 * no import cycles among truck_env modules (imports under ``if TYPE_CHECKING:`` are not run
@@ -20,6 +21,8 @@ PACKAGE = Path(__file__).resolve().parents[1] / "truck_env"
 THIRD_PARTY_OK = {"numpy", "scipy"}
 CORE_OPTIONAL = {"threadpoolctl"}
 """Optional in core: truck_env.core.blas uses it, when installed, to limit BLAS threads."""
+CORE_COMPILED = {"numba"}
+"""The core's compiled loops (truck_env.core.refill); the physics stays numpy and scipy."""
 FORBIDDEN = {"baselines", "agents", "experiments"}
 
 
@@ -86,13 +89,14 @@ def test_the_layers_exist() -> None:
 
 @pytest.mark.parametrize("layer, allowed, third_party", [
     ("truck_env.physics", ("truck_env.physics",), THIRD_PARTY_OK),
-    ("truck_env.core", ("truck_env.physics", "truck_env.core"), THIRD_PARTY_OK | CORE_OPTIONAL),
+    ("truck_env.core", ("truck_env.physics", "truck_env.core"),
+     THIRD_PARTY_OK | CORE_OPTIONAL | CORE_COMPILED),
 ])
 def test_lower_layers_import_only_below(layer: str, allowed: tuple[str, ...],
                                         third_party: set[str]) -> None:
     bad = [(m, t) for m, imps in IMPORTS.items() if _in(m, layer) for t, _ in imps
            if not (_stdlib(t) or _top(t) in third_party or any(_in(t, a) for a in allowed))]
-    assert not bad, f"{layer} may import only {allowed}, the stdlib, numpy, scipy: {bad}"
+    assert not bad, f"{layer} may import only {allowed}, the stdlib and {third_party}: {bad}"
 
 
 def test_truck_env_never_imports_the_packages_above_it() -> None:

@@ -18,6 +18,7 @@ from __future__ import annotations
 from collections import defaultdict
 from typing import Any
 
+import numba
 import numpy as np
 
 from ..physics.params import N_WHEELS, VehicleParams
@@ -103,40 +104,46 @@ class RoadBank:
         ``front/dx`` plus a per-truck pattern ``(offset_w − lo)/dx + j·step/dx`` computed once,
         so a sample costs one add instead of distances, offsets and a division; the range is
         checked at the first and last sample of each step (the index is linear in j). Equal
-        to :meth:`heights` up to rounding of the index (~1e-16 relative; tests check 1e-12)."""
-        m, n_i = front0_m.shape
+        to :meth:`heights` up to rounding of the index (~1e-16 relative; tests check 1e-12).
+        The interpolation itself is compiled (:func:`_interpolate`)."""
         lo, dx = self.lo[idx], self.dx[idx]
         span = (self.hi[idx] - lo) / dx
         # per-truck pattern over (j, wheel), and the per-step part front/dx
         pat = ((offsets_m[None, None, :] - lo[:, None, None]) / dx[:, None, None]
                + (step_m / dx)[:, None, None] * np.arange(n_sub)[None, :, None]
-               ).reshape(n_i, n_sub * N_WHEELS)
+               ).reshape(len(idx), n_sub * N_WHEELS)
         c = front0_m / dx[None, :]  # (m, I)
         lo_pat, hi_pat = pat.min(axis=1), pat.max(axis=1)
         if not (np.all(c + lo_pat >= 0.0) and np.all(c + hi_pat <= span)):
             raise ValueError("road sampled outside its generated range; increase length_m or "
                              "lead_in_m of the scenario's road")
-        clamp = bool(np.any(c + hi_pat >= (self.npts[idx] - 1).astype(float)))
         width = self.tracks.shape[2]
-        base = np.tile(((idx[:, None] * 2 + _TRACK_OF_WHEEL[None]) * width).astype(np.intp),
-                       (1, n_sub))  # (I, n·6)
-        data = self.tracks.reshape(-1)
-        data1 = data[1:]
-        # blocks of trucks over all m steps: a truck's few grid cells stay in cache (the
-        # grids of all trucks, ~150 MB at N = 4096, do not)
-        block = max(1, BLOCK_SAMPLES // (m * n_sub * N_WHEELS))
-        for a in range(0, n_i, block):
-            b = min(n_i, a + block)
-            u = c[:, a:b, None] + pat[None, a:b]  # (m, B, n·6)
-            i = u.astype(np.intp)  # u >= 0: truncation = floor
-            if clamp:
-                np.minimum(i, (self.npts[idx[a:b]] - 2)[None, :, None], out=i)
-            np.subtract(u, i, out=u)  # f
-            i += base[None, a:b]
-            h = data.take(i)
-            h *= 1.0 - u
-            u *= data1.take(i)
-            np.add(h, u, out=out[:, a:b])
+        base = np.tile(((idx[:, None] * 2 + _TRACK_OF_WHEEL[None]) * width).astype(np.int64),
+                       (1, n_sub))  # (I, n·6): flat index of each sample's track start
+        _interpolate(np.ascontiguousarray(c), pat, base, (self.npts[idx] - 2).astype(np.int64),
+                     self.tracks.reshape(-1), out)
+
+
+@numba.njit(cache=True)
+def _interpolate(c: np.ndarray, pat: np.ndarray, base: np.ndarray, top: np.ndarray,
+                 data: np.ndarray, out: np.ndarray) -> None:
+    """``out[k, i, q]``: track ``data`` linear between grid points at the fractional index
+    ``u = c[k, i] + pat[i, q]`` (cell ``min(floor u, top[i])`` from ``base[i, q]``), with
+    the operations of :meth:`RoadBank.heights` (``h0·(1 − f) + f·h1``). A truck's steps one
+    after another, so its few grid cells stay in cache (all trucks' grids, ~150 MB at
+    N = 4096, do not): 5x numpy's blocked passes over temporaries (measured)."""
+    m, n = c.shape
+    nq = pat.shape[1]
+    for i in range(n):
+        last = top[i]
+        for k in range(m):
+            ck = c[k, i]
+            for q in range(nq):
+                u = ck + pat[i, q]
+                j = min(int(u), last)  # u >= 0: truncation = floor
+                f = u - j
+                p = base[i, q] + j
+                out[k, i, q] = data[p] * (1.0 - f) + f * data[p + 1]
 
 
 def road_heights(bank: RoadBank, roads: list[Any], idx: np.ndarray, vehicle: VehicleParams,
