@@ -83,23 +83,27 @@ class ActuatorParams:
         return math.inf if not self.has_lag else 1.0 / (2.0 * math.pi * self.lag_s)
 
 
-def with_lag(ss: StateSpace, lag_s: float) -> StateSpace:
+def with_lag(ss: StateSpace, lag_s: float | np.ndarray) -> StateSpace:
     """24-state model ``[x, U]`` with ``τ U̇ = U_cmd − U``; its actuator input is ``U_cmd``.
 
     The plant sees the lagged force ``U`` (the last 6 states): exact, no approximation beyond
-    the linear servo model.
+    the linear servo model. For a stack of models (arrays (..., 18, ·)) ``lag_s`` may be an
+    array of the stack's leading shape, one lag [s] per model.
     """
-    if not lag_s > 0.0:
+    tau = np.asarray(lag_s, dtype=float)
+    if not np.all(tau > 0.0):
         raise ValueError(f"with_lag: lag_s = {lag_s!r} must be > 0")
+    tau = tau[..., None, None]
+    lead = ss.A.shape[:-2]
     n = N_STATE + N_WHEELS
-    a = np.zeros((n, n))
-    a[:N_STATE, :N_STATE] = ss.A
-    a[:N_STATE, N_STATE:] = ss.B_u
-    a[N_STATE:, N_STATE:] = -np.eye(N_WHEELS) / lag_s
-    b_u = np.zeros((n, N_WHEELS))
-    b_u[N_STATE:, :] = np.eye(N_WHEELS) / lag_s
+    a = np.zeros((*lead, n, n))
+    a[..., :N_STATE, :N_STATE] = ss.A
+    a[..., :N_STATE, N_STATE:] = ss.B_u
+    a[..., N_STATE:, N_STATE:] = -np.eye(N_WHEELS) / tau
+    b_u = np.zeros((*lead, n, N_WHEELS))
+    b_u[..., N_STATE:, :] = np.eye(N_WHEELS) / tau
 
     def pad(b: np.ndarray) -> np.ndarray:
-        return np.vstack([b, np.zeros((N_WHEELS, b.shape[1]))])
+        return np.concatenate([b, np.zeros((*lead, N_WHEELS, b.shape[-1]))], axis=-2)
 
     return StateSpace(A=a, B_u=b_u, B_r=pad(ss.B_r), B_w=pad(ss.B_w))

@@ -124,28 +124,50 @@ class StateSpace:
 
     @property
     def B(self) -> np.ndarray:
-        """All inputs side by side: [B_u | B_r | B_w] (18×15)."""
-        return np.hstack([self.B_u, self.B_r, self.B_w])
+        """All inputs side by side: [B_u | B_r | B_w] (18×15; (..., 18, 15) for a stack)."""
+        return np.concatenate([self.B_u, self.B_r, self.B_w], axis=-1)
 
 
 def state_space(params: TruckParams, **pose: float) -> StateSpace:
     """Assemble the 18-state continuous model from M, C, K (pose only matters for
     ``inertia_model="parallel_axis"``)."""
-    m = mass_matrix(params, **pose)
-    m_inv = np.diag(1.0 / np.diag(m))
-    k, c = stiffness_matrix(params), damping_matrix(params)
-    f_u, f_r, f_w = input_matrices(params)
-    a = np.zeros((N_STATE, N_STATE))
-    a[:N_DOF, N_DOF:] = np.eye(N_DOF)
-    a[N_DOF:, :N_DOF] = -m_inv @ k
-    a[N_DOF:, N_DOF:] = -m_inv @ c
+    return assemble_state_space(np.diag(mass_matrix(params, **pose)), stiffness_matrix(params),
+                                damping_matrix(params), *input_matrices(params))
+
+
+def assemble_state_space(m_diag: np.ndarray, k: np.ndarray, c: np.ndarray, f_u: np.ndarray,
+                         f_r: np.ndarray, f_w: np.ndarray) -> StateSpace:
+    """The model of ``M q̈ + C q̇ + K q = f_u U + f_r z_r + f_w w`` for the diagonal of M,
+    ``m_diag`` (..., 9) [kg, kg·m²]: leading axes give a stack of models that share K, C and
+    the input maps (trucks that differ only in their masses), arrays (..., 18, ·)."""
+    inv = 1.0 / np.asarray(m_diag, dtype=float)
+    lead = inv.shape[:-1]
+    rows = inv[..., None]  # M⁻¹ is diagonal: scaling the rows is exactly diag(1/m) @ ·
+    a = np.zeros((*lead, N_STATE, N_STATE))
+    a[..., :N_DOF, N_DOF:] = np.eye(N_DOF)
+    a[..., N_DOF:, :N_DOF] = -rows * k
+    a[..., N_DOF:, N_DOF:] = -rows * c
 
     def lift(f: np.ndarray) -> np.ndarray:
-        out = np.zeros((N_STATE, f.shape[1]))
-        out[N_DOF:, :] = m_inv @ f
+        out = np.zeros((*lead, N_STATE, f.shape[-1]))
+        out[..., N_DOF:, :] = rows * f
         return out
 
     return StateSpace(A=a, B_u=lift(f_u), B_r=lift(f_r), B_w=lift(f_w))
+
+
+def zoh(a: np.ndarray, b: np.ndarray, dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Exact zero-order hold of ``ẋ = A x + B u`` over ``dt_s`` [s] (Van Loan): (Ad, Bd).
+
+    ``a`` (..., n, n), ``b`` (..., n, m): leading axes are a stack of models (scipy's expm
+    takes each matrix of the stack in turn, so a stack gives what one call per model gives).
+    """
+    n, m = a.shape[-1], b.shape[-1]
+    aug = np.zeros((*np.broadcast_shapes(a.shape[:-2], b.shape[:-2]), n + m, n + m))
+    aug[..., :n, :n] = a
+    aug[..., :n, n:] = b
+    phi = expm(aug * dt_s)  # [[Ad, Bd], [0, I]]
+    return phi[..., :n, :n], phi[..., :n, n:]
 
 
 @dataclass(frozen=True)
@@ -163,12 +185,8 @@ class DiscretePlant:
 
     @classmethod
     def from_state_space(cls, ss: StateSpace, dt_s: float) -> DiscretePlant:
-        n, m = ss.A.shape[0], ss.B.shape[1]
-        aug = np.zeros((n + m, n + m))
-        aug[:n, :n] = ss.A
-        aug[:n, n:] = ss.B
-        phi = expm(aug * dt_s)  # Van Loan: [[Ad, Bd], [0, I]]
-        return cls(Ad=phi[:n, :n], Bd=phi[:n, n:], dt_s=dt_s)
+        ad, bd = zoh(ss.A, ss.B, dt_s)
+        return cls(Ad=ad, Bd=bd, dt_s=dt_s)
 
     def step(self, x: np.ndarray, actuator_n: np.ndarray, road_m: np.ndarray,
              jet_w: np.ndarray) -> np.ndarray:
@@ -245,13 +263,20 @@ def gravity_forces(params: TruckParams) -> np.ndarray:
     return g
 
 
-def static_equilibrium(params: TruckParams) -> StaticEquilibrium:
-    """Solve K q = f_gravity; report the spring loads that carry the weight."""
-    q = np.linalg.solve(stiffness_matrix(params), gravity_forces(params))
+def static_equilibrium(params: TruckParams, gravity_n: np.ndarray | None = None
+                       ) -> StaticEquilibrium:
+    """Solve K q = f_gravity; report the spring loads that carry the weight.
+
+    ``gravity_n`` (..., 9): generalised gravity forces [N, N·m, N·m, N…] of a stack of trucks
+    that share ``params``' springs and geometry (e.g. mass-scaled ones); default
+    :func:`gravity_forces` of ``params``. The results then have the same leading axes.
+    """
+    g = gravity_forces(params) if gravity_n is None else np.asarray(gravity_n, dtype=float)
+    q = np.linalg.solve(stiffness_matrix(params), g[..., None])[..., 0]
     v = params.vehicle
-    stroke = stroke_map(params) @ q  # extension positive, so compression = -stroke
-    susp = -np.asarray(v.suspension_stiffness_n_per_m) * stroke
-    tyre = -np.asarray(v.tyre_stiffness_n_per_m) * q[N_BODY:]
+    stroke = (stroke_map(params) @ q[..., None])[..., 0]  # extension positive
+    susp = -np.asarray(v.suspension_stiffness_n_per_m) * stroke  # compression = -stroke
+    tyre = -np.asarray(v.tyre_stiffness_n_per_m) * q[..., N_BODY:]
     return StaticEquilibrium(q=q, suspension_load_n=susp, tyre_load_n=tyre)
 
 

@@ -75,15 +75,18 @@ class SensorModel:
 
     @classmethod
     def from_params(cls, params: TruckParams, ss: StateSpace) -> SensorModel:
+        """C, D of the model ``ss``; for a stack of models (arrays (..., 18, ·)) stacks of
+        C and D (only the vertical acceleration depends on the masses)."""
         e = stroke_map(params)
-        c = np.zeros((N_LINEAR, N_STATE))
-        d = np.zeros((N_LINEAR, ss.B.shape[1]))
-        c[I_ATTITUDE, :N_BODY] = np.eye(N_BODY)
-        c[I_RATES, N_DOF:N_DOF + N_BODY] = np.eye(N_BODY)
-        c[I_VERT_ACC] = ss.A[N_DOF]  # Z̈ row of the state equation
-        d[I_VERT_ACC] = ss.B[N_DOF]
-        c[I_STROKE, :N_DOF] = e
-        c[I_STROKE_RATE, N_DOF:] = e
+        lead = ss.A.shape[:-2]
+        c = np.zeros((*lead, N_LINEAR, N_STATE))
+        d = np.zeros((*lead, N_LINEAR, ss.B.shape[-1]))
+        c[..., I_ATTITUDE, :N_BODY] = np.eye(N_BODY)
+        c[..., I_RATES, N_DOF:N_DOF + N_BODY] = np.eye(N_BODY)
+        c[..., I_VERT_ACC, :] = ss.A[..., N_DOF, :]  # Z̈ row of the state equation
+        d[..., I_VERT_ACC, :] = ss.B[..., N_DOF, :]
+        c[..., I_STROKE, :N_DOF] = e
+        c[..., I_STROKE_RATE, N_DOF:] = e
         return cls(C=c, D=d)
 
     def measure(self, x: np.ndarray, inputs: np.ndarray, actuator_n: np.ndarray,
