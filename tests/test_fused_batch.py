@@ -1,15 +1,21 @@
 """Maps built for many trucks at once (fused.PlantMaps.build_many, issue 15's fast reset)
-equal maps built one truck at a time."""
+equal maps built one truck at a time, and a reset of many trucks equals resets one by one."""
 
 from __future__ import annotations
 
+from dataclasses import replace
+
+import gymnasium as gym
 import numpy as np
 import pytest
 
 from truck_env.core.fused import OutputSpec, PlantMaps
+from truck_env.core.lean import LEAN_MIN_ENVS
 from truck_env.core.reward import RewardWeights
+from truck_env.core.sim_reset import BUILD_CHUNK
 from truck_env.core.spec import scaled_params
 from truck_env.core.termination import TerminationLimits
+from truck_env.episodes import sample_episode
 from truck_env.physics.params import TruckParams
 from truck_env.physics.plant import N_STATE, discretise
 
@@ -64,3 +70,39 @@ def test_build_many_validates_its_inputs() -> None:
         PlantMaps.build_many(params, 10, _spec(params), [1.0, 1.1], [0.0])
     with pytest.raises(ValueError, match="road_sampling"):
         PlantMaps.build_many(params, 10, _spec(params), [1.0], [0.0], "nearest")
+
+
+@pytest.mark.parametrize(("n", "kwargs"), [
+    (BUILD_CHUNK + 9, {}), (BUILD_CHUNK + 9, {"actuator_lag_s": 0.02}),
+    (max(BUILD_CHUNK, LEAN_MIN_ENVS) + 9, {"randomization": {"actuator_lag_s": (0.0, 0.05)}})])
+def test_reset_of_many_trucks_equals_resets_one_by_one(n: int, kwargs: dict) -> None:
+    """More trucks than one build chunk, some with the nominal masses among the randomised
+    (the wide maps, and the lean ones from LEAN_MIN_ENVS trucks on): resetting them together
+    gives each truck what resetting it alone gives, exactly."""
+    kw = {"randomization": {}, **kwargs}
+    envs = [gym.make_vec("FireTruckAttitude-v0", num_envs=n,
+                         vectorization_mode="vector_entry_point", **kw) for _ in range(2)]
+    for env in envs:
+        env.reset(seed=0)
+    together, alone = (env.unwrapped.sim for env in envs)
+    assert together.lean == (n >= LEAN_MIN_ENVS)
+    config = envs[0].unwrapped.config
+    rng = np.random.default_rng(7)
+    specs = [sample_episode(config.scenario, config.params, rng, config.randomization)
+             for _ in range(n)]
+    specs = [replace(sp, sprung_mass_scale=1.0) if j % 5 == 0 else sp
+             for j, sp in enumerate(specs)]
+    with envs[0].unwrapped._blas:  # the env's BLAS threads, as in its own resets
+        together.reset_trucks(np.arange(n), specs)
+        for i, sp in enumerate(specs):
+            alone.reset_trucks(np.array([i]), [sp])
+    for name in ("out", "obs", "_w_ctrl", "_w_plant", "static_tyre", "ext_buf"):
+        assert np.array_equal(getattr(together, name), getattr(alone, name)), name
+    for i, sp in enumerate(specs):  # each truck's own maps: its masses and its lag
+        lag = together.actuator.lag_s if sp.actuator_lag_s is None else sp.actuator_lag_s
+        with envs[0].unwrapped._blas:  # the env's thread count: the same rounding
+            maps = PlantMaps.build(scaled_params(config.params, sp.sprung_mass_scale),
+                                   together.n_sub, lag, together.spec, lagged=together.lagged)
+        w_ctrl, w_plant = together._narrow(maps)
+        assert np.array_equal(together._w_ctrl[i], w_ctrl)
+        assert np.array_equal(together._w_plant[i], w_plant)

@@ -117,7 +117,7 @@ class TruckSim:
         self.lim = actuator.force_limit_n
         self.spec = OutputSpec(self.lim, params.vehicle.stroke_limit_m, reward, limits)
         self.lagged = actuator.has_lag or lag_states  # the 24-state layout (lag per truck)
-        self.nominal = self._build(params, actuator.lag_s)
+        self.nominal = self._build([1.0], [actuator.lag_s]).truck(0)
         n, s = self.n, self.nominal.n_states
         self.s = s
         self.lay_c, self.lay_p, self.lay_r = (Layout(s, self.n_road, with_now=True),
@@ -219,30 +219,30 @@ class TruckSim:
         self.__dict__.update(state)
         self._make_views()
 
-    def _build(self, params: TruckParams, lag_s: float) -> PlantMaps:
-        return PlantMaps.build(params, self.n_sub, lag_s, self.spec, self.road_sampling,
-                               lagged=self.lagged)
+    def _build(self, mass_scales: list[float], lags_s: list[float]) -> PlantMaps:
+        return PlantMaps.build_many(self.params, self.n_sub, self.spec, mass_scales, lags_s,
+                                    self.road_sampling, lagged=self.lagged)
 
     def _narrow(self, maps: PlantMaps) -> tuple[np.ndarray, np.ndarray]:
         """The maps the hot path multiplies by: all columns, or [x⁺ | linear meas] (lean)."""
         if not self.lean:
             return maps.w_control, maps.w_plant
-        width = self.s + N_LINEAR
+        width = self.s + N_LINEAR  # the same for one truck's maps and for a stack
         # the narrow columns ignore the pass-through rows [sig | 1 | sig | 1] at the end of
         # the control map's input: drop them from the product (exact: they are zero)
         rows = self.s + N_WHEELS + self._col_now
-        ctrl = maps.w_control[:, :width]
-        assert not ctrl[rows:].any(), "narrow control map depends on pass-through rows"
+        ctrl = maps.w_control[..., :width]
+        assert not ctrl[..., rows:, :].any(), "narrow control map depends on pass-through rows"
         # likewise the plant map's [base] and [sig | 1] rows: keep [x | u | w | road]
-        plant = maps.w_plant[:, :width]
+        plant = maps.w_plant[..., :width]
         lay = self.lay_p
         keep = np.r_[0:lay.base_in.start, lay.w.start:lay.road(0).stop]
-        assert not np.delete(plant, keep, axis=0).any(), "narrow plant map uses pass-through"
-        return np.ascontiguousarray(ctrl[:rows]), np.ascontiguousarray(plant[keep])
+        assert not np.delete(plant, keep, axis=-2).any(), "narrow plant map uses pass-through"
+        return np.ascontiguousarray(ctrl[..., :rows, :]), np.ascontiguousarray(plant[..., keep, :])
 
     def _static(self, maps: PlantMaps) -> np.ndarray:
         """Static tyre loads [N]: the constant row of the tyre columns."""
-        return maps.w_control[-1, self.lay_c.tyre]
+        return maps.w_control[..., -1, self.lay_c.tyre]
 
     def _make_per_truck(self) -> None:
         """Mass randomisation: from now on every truck has its own matrices."""
