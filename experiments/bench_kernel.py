@@ -61,13 +61,15 @@ class Case:
     def env_step(self) -> None:
         out = self.env.step(self.zero)
         if self.single and (out[2] or out[3]):
-            self.env.reset()
+            self.env.reset(seed=0)
 
     def core_step(self) -> None:
-        if self.single:  # with the env's resets, so that both include the same
+        # the single env: the env's resets too, on the same road (seed 0) as env_step, since
+        # the share of MADRC's plant-rate steps differs from road to road
+        if self.single:
             step_one(self.sim, self.zero64[0], 0)
             if self.sim.one.code or self.sim.k[0] >= self.sim.n_steps[0]:
-                self.env.reset()
+                self.env.reset(seed=0)
         else:
             self.sim.step(self.zero64, clipped=False)
 
@@ -222,7 +224,7 @@ def main() -> None:
     print(f"# numba {_numba_version()}: kernels compiled (with two envs made) in "
           f"{time.perf_counter() - t0:.1f} s; medians of {a.repeats} repeats; env-steps/s")
     print("| N | base | parity (rel.) | core numpy | env numpy | kernel alone | refill "
-          "(numpy) per step [ms] | core with kernel | env with kernel (projected) |")
+          "per step [ms] | core with kernel | env with kernel (projected) |")
     print("|---:|---|---:|---:|---:|---:|---:|---:|---:|")
     with BlasThreads(1):
         for n in (1, a.n_envs):
