@@ -93,8 +93,7 @@ def fold(ad: np.ndarray, bd: np.ndarray, n_steps: int) -> tuple[np.ndarray, ...]
     :meth:`truck_env.physics.plant.DiscretePlant.folded`, which is fixed to the 18-state plant.
     """
     check_fold_steps(n_steps)
-    bu, br = bd[..., :N_WHEELS], bd[..., N_WHEELS:2 * N_WHEELS]
-    bw = bd[..., 2 * N_WHEELS:]
+    bu, br, bw = bd[..., :N_WHEELS], bd[..., N_WHEELS:2 * N_WHEELS], bd[..., 2 * N_WHEELS:]
     powers = [np.eye(ad.shape[-1])]
     for _ in range(n_steps):
         powers.append(ad @ powers[-1])
