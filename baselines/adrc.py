@@ -46,16 +46,16 @@ from typing import Any
 
 import numpy as np
 
-from truck_env.core.closed_fold import ZoneLinearModel
 from truck_env.physics.params import TruckParams
 from truck_env.physics.plant import body_inertias, hinge_kinematics
-from truck_env.physics.sensors import I_ACTUATOR, I_ATTITUDE, I_JET_FORCE, I_POSE, I_RATES, N_MEAS
+from truck_env.physics.sensors import I_ACTUATOR, I_ATTITUDE, I_JET_FORCE, I_POSE, I_RATES
 from truck_env.physics.spray import BoomPose, jet_acceleration_gain
 
 from .adrc_floats import float_constants, float_step
-from .base import Controller, PoseCache, matmul_rows, probe_linear
+from .base import Controller, PoseCache, matmul_rows
 from .fal import fal
 from .gains import LinearADRCGains, NonlinearADRCGains
+from .loop_kernel import run_loop
 
 DESIGN_MODELS = ("plant", "conventional")
 
@@ -172,6 +172,7 @@ class ADRCController(Controller):
         self._fast = self.n_envs == 1
         self._pose_key: Any = None
         self._h: Any = None
+        self._kernel_consts: np.ndarray | None = None  # run_linear_loop's, made at first use
         if self._fast:
             self._init_floats(k)
         else:
@@ -218,38 +219,42 @@ class ADRCController(Controller):
                                             inertias=self.inertias).tolist()
         return self._h
 
-    # ---------------------------------------------------------------- linear inside the zones
-    def zone_linear_model(self, meas: np.ndarray) -> ZoneLinearModel:
-        """One call as an exact linear map at the pose of ``meas`` (1, N_MEAS), valid while
-        every fal argument is inside its linear zone (|e| ≤ δ, |z1| ≤ δ1, |z2| ≤ δ2 for the
-        non-linear fal exponents), for :mod:`truck_env.core.closed_fold`. F_l·H (MADRC) is linear
-        in the measured jet force at a fixed pose."""
-        pose = np.asarray(meas, dtype=float)[0, I_POSE]
-        twin = type(self)(self.params, self.dt_s, 1 + self.n_state + N_MEAS,
-                              gains=self.gains, jet_model=self.jet_model, design=self.design,
-                              name=self.name)
-        az, am, kz, km = probe_linear(twin, pose)
-        gz, gm = [], []
-        g = self.gains
-        if isinstance(g, NonlinearADRCGains):
-            sel = np.eye(self.n_state)
-            if g.eso_fal_exponent != 1.0:  # e = z1 − y (before the update)
-                y = np.zeros((3, N_MEAS))
-                y[:, I_ATTITUDE] = np.eye(3)
-                gz.append(sel[0:3] / np.asarray(g.eso_fal_delta)[:, None])
-                gm.append(-y / np.asarray(g.eso_fal_delta)[:, None])
-            for expo, delta, rows in ((g.position_fal_exponent, g.position_fal_delta,
-                                       slice(0, 3)),
-                                      (g.rate_fal_exponent, g.rate_fal_delta, slice(3, 6))):
-                if expo != 1.0:  # the law's fal of the updated z1 / z2
-                    scale = 1.0 / np.asarray(delta)[:, None]
-                    gz.append(az[rows] * scale)
-                    gm.append(am[rows] * scale)
-        n_g = sum(a.shape[0] for a in gz)
-        return ZoneLinearModel(az=az, am=am, kz=kz, km=km,
-                               gz=np.vstack(gz) if gz else np.zeros((0, self.n_state)),
-                               gm=np.vstack(gm) if gm else np.zeros((n_g, N_MEAS)),
-                               pose=tuple(pose.tolist()))
+    # ------------------------------------------------- compiled closed loop (Contract 2, opt.)
+    def run_linear_loop(self, plant_map: np.ndarray, rows: np.ndarray, meas: np.ndarray,
+                        x: np.ndarray, residual: np.ndarray, w: np.ndarray, road: np.ndarray,
+                        n_sub: int, limit_n: float, tail: np.ndarray, out: np.ndarray
+                        ) -> np.ndarray:
+        """A whole control step, the n calls and the n plant steps, in one compiled loop
+        (:func:`baselines.loop_kernel.run_loop`, whose docstring gives the arguments):
+        writes each truck's output row into ``out``; returns the last call's forces [N]."""
+        n = self.n_envs
+        if self._kernel_consts is None:
+            k = _channel_constants(self.gains)
+            ch = [tuple(float(np.broadcast_to(c, 3)[i]) for c in k) for i in range(3)]
+            self._kernel_consts = np.concatenate(
+                [np.asarray(p, dtype=float) for p in float_constants(self.B, self.T, ch,
+                                                                      self.dt_s)])
+        if self._fast:
+            z = np.array([self._zf])
+            start = np.array([self._start_pending])
+        else:
+            z = self._z.transpose(2, 1, 0).reshape(n, 9)  # channel-major rows, a copy
+            start = self._pending & self._start_pending
+            self._pending[:] = False
+        self._start_pending = False
+        d = np.zeros((n, 3))
+        if self.jet_model:  # F_l·H (eq 30) at the measured pose, held over the step
+            h = (np.array([self._jet_gain_floats(meas[0, I_POSE].tolist())]) if self._fast
+                 else self._h_batch(meas[:, I_POSE]).T)
+            np.multiply(h, meas[:, I_JET_FORCE, None], out=d)
+        base = np.empty((n, 6))
+        run_loop(self._kernel_consts, z, start, d, x, meas, residual, w, road, plant_map,
+                 rows, n_sub, float(limit_n), I_ACTUATOR.start, tail, base, out)
+        if self._fast:
+            self._zf = z[0].tolist()
+        else:
+            self._z[...] = z.reshape(n, 3, 3).transpose(2, 1, 0)
+        return base
 
     # ------------------------------------------------------------------------------ interface
     def reset(self, mask: np.ndarray | None = None) -> None:

@@ -14,10 +14,11 @@ from typing import Any
 
 import numpy as np
 
-from truck_env.core.closed_fold import ZoneLinearModel
 from truck_env.physics.params import N_WHEELS, TruckParams
-from truck_env.physics.sensors import I_POSE, N_MEAS
+from truck_env.physics.sensors import I_ACTUATOR, N_MEAS
 from truck_env.physics.validation import check_int, check_real
+
+from .loop_kernel import run_loop
 
 
 def check_common(params: TruckParams, dt_s: float, n_envs: int) -> None:
@@ -86,34 +87,6 @@ class Controller:
         return s
 
 
-def probe_linear(twin: Controller, pose: np.ndarray, eps: float = 1e-9
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(az, am, kz, km) of one call of a controller that is linear in (state, meas) at a
-    fixed measured ``pose`` (4,) [rad], by perturbing each state and each measurement by
-    ``eps`` in its own truck of ``twin`` (a fresh controller of the same kind and gains for
-    1 + n_state + N_MEAS trucks). Exact to rounding for a linear map: nothing is subtracted
-    (the unperturbed truck gives exactly zero, checked). Pose columns come out zero: the
-    model holds at this pose only."""
-    n_z = twin.n_state
-    n = 1 + n_z + N_MEAS
-    if twin.n_envs != n:
-        raise ValueError(f"probe_linear: twin has n_envs = {twin.n_envs}; expected {n}")
-    z0 = np.zeros((n, n_z))
-    z0[1:1 + n_z] = eps * np.eye(n_z)
-    meas = np.zeros((n, N_MEAS))
-    meas[1 + n_z:] = eps * np.eye(N_MEAS)
-    meas[:, I_POSE] = pose
-    twin.set_state(z0)
-    u = np.array(twin.compute(meas), dtype=float)
-    z1 = twin.get_state()
-    if np.any(u[0] != 0.0) or np.any(z1[0] != 0.0):
-        raise ValueError(f"{twin.name}: not linear at zero (offset {u[0]}, {z1[0]})")
-    am, km = z1[1 + n_z:].T / eps, u[1 + n_z:].T / eps
-    am[:, I_POSE] = 0.0
-    km[:, I_POSE] = 0.0
-    return z1[1:1 + n_z].T / eps, am, u[1:1 + n_z].T / eps, km
-
-
 class PassiveController(Controller):
     """Passive hydro-pneumatic suspension: zero actuator force, no state."""
 
@@ -127,12 +100,22 @@ class PassiveController(Controller):
         self._check_meas(meas)
         return self._zeros.copy()
 
-    def zone_linear_model(self, meas: np.ndarray) -> ZoneLinearModel:
-        """Zero force, no state: linear everywhere (truck_env.core.closed_fold)."""
-        zero = np.zeros((0, N_MEAS))
-        return ZoneLinearModel(az=np.zeros((0, 0)), am=zero, kz=np.zeros((N_WHEELS, 0)),
-                               km=np.zeros((N_WHEELS, N_MEAS)), gz=np.zeros((0, 0)), gm=zero,
-                               pose=tuple(np.asarray(meas, float)[0, I_POSE].tolist()))
+    def run_linear_loop(self, plant_map: np.ndarray, rows: np.ndarray, meas: np.ndarray,
+                        x: np.ndarray, residual: np.ndarray, w: np.ndarray, road: np.ndarray,
+                        n_sub: int, limit_n: float, tail: np.ndarray, out: np.ndarray
+                        ) -> np.ndarray:
+        """A whole control step with zero force in one compiled loop (Contract 2's optional
+        ``run_linear_loop``, :func:`baselines.loop_kernel.run_loop`); returns the forces."""
+        n = self.n_envs
+        base = np.zeros((n, N_WHEELS))
+        run_loop(_NO_CONSTANTS, np.zeros((n, 9)), np.zeros(n, dtype=bool), np.zeros((n, 3)),
+                 x, meas, residual, w, road, plant_map, rows, n_sub, float(limit_n),
+                 I_ACTUATOR.start, tail, base, out, False)
+        return base
+
+
+_NO_CONSTANTS = np.zeros(81)
+"""The law's constants run_loop takes (unused without a law)."""
 
 
 BLAS_SERIAL_MNK = 65536 * 4

@@ -69,7 +69,7 @@ from .sensor_chain import SensorChain
 from .sim_fill import fill_many, preview, signals
 from .sim_info import info_batch, info_row
 from .sim_one import OneTruck
-from .sim_plant import substeps
+from .sim_plant import loop_rows, substeps
 from .sim_reset import reset_trucks
 from .spec import EpisodeSpec
 from .steps import (
@@ -188,18 +188,21 @@ class TruckSim:
         self._make_views()
         # the single env's fast path (truck_env.core.sim_one): N = 1 with the wide product
         fast = self.sensors is None and not self._ctrl_preview.size and not self.unilateral
+        # a controller that runs its calls and the plant steps between them itself (Contract
+        # 2), with the wide map only: at N >= LEAN_MIN_ENVS numpy's batched products win
+        self.linear_loop = fast and not self.lagged and not self.road_linear and \
+            not self.lean and hasattr(controller, "run_linear_loop")
+        self._loop_rows = loop_rows(self)
         self.one = OneTruck(self) if single and self.n == 1 and not self.lean and fast else None
         self._last_terms: list[float] = [0.0] * (len(REWARD_TERMS) + 1)
 
     def _floats_per_step(self, single: bool, controlled: bool, n_preview: int) -> int:
         """Floats per truck and control step of the chunk's buffers (steps.chunk_steps_for):
-        the inputs and preview, and the single env's per-slot products (truck_env.core.sim_one;
-        the folded loop's columns bounded by 15 margins per plant step)."""
+        the inputs and preview, and the single env's per-slot products (truck_env.core.sim_one)."""
         lay = self.lay_c
         n = lay.n_in - lay.ext.start + 2 * n_preview
         if single:
-            n += (lay.n_out + N_MEAS if not controlled
-                  else self.n_sub * lay.n_out + lay.n_out + self.s + 15 * self.n_sub)
+            n += lay.n_out + N_MEAS if not controlled else self.n_sub * lay.n_out
         return n
 
     _VIEWS = ("_obs_meas", "_obs_base", "_obs_prev")

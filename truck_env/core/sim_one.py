@@ -3,13 +3,14 @@
 Same maps and inputs as ``TruckSim.step`` (the vector path), but with 1-D products and the
 small derived quantities (reward terms, limit check, ``info`` scalars) in plain Python: at
 N = 1 each numpy call costs ~1 µs, more than the arithmetic. The exogenous part of each map
-(road, jet, pose) is multiplied out once per refill (:meth:`OneTruck.prefold`); with a base
-controller a control step is taken from the folded closed loop (:mod:`truck_env.core.closed_fold`)
-when valid. Results equal the batched path to floating-point rounding (~1e-14 relative: the
-sums run in another order); tests compare the two.
+(road, jet, pose) is multiplied out once per refill (:meth:`OneTruck.prefold`); a base
+controller with a compiled closed loop (Contract 2's ``run_linear_loop``) takes the whole
+control step in it (:func:`truck_env.core.sim_plant.loop_step`), any other controller the
+plant-rate path of :func:`substeps_one`. Results equal the batched path to floating-point
+rounding (~1e-14 relative: the sums run in another order); tests compare the two.
 
 Lifetimes of :class:`OneTruck`'s attributes: layout constants (per sim), maps and
-``pre*`` (per refill), ``z``, ``k0``, ``n_clip``, ``code`` (per step or reset).
+``pre*`` (per refill), ``k0``, ``n_clip``, ``code`` (per step or reset).
 """
 
 from __future__ import annotations
@@ -33,16 +34,14 @@ from ..physics.sensors import (
     N_MEAS,
 )
 from .checks import MAX_FORCE_SQ, checked_forces, non_finite_forces, non_finite_state
-from .closed_fold import FoldedLoop, fold_closed_loop
 from .fused import N_SIG
+from .sim_plant import loop_step
 from .termination import TERMINATIONS
 
 if TYPE_CHECKING:
     from .sim import TruckSim
 
 _ZERO = np.zeros(1, dtype=np.intp)
-FOLD_CACHE = 4
-"""Folded maps kept per single env (by measured pose; a fixed-pose scenario needs one)."""
 
 
 class OneTruck:
@@ -73,14 +72,6 @@ class OneTruck:
         self.inp_xub = np.zeros(self.s + 2 * N_WHEELS)  # [x | u | base] of the plain map
         self.width = self.s + N_MEAS  # [x⁺ | meas]: what an intermediate plant step yields
         self.rows = (np.zeros(self.width), np.zeros(self.width))  # substeps_one's work rows
-        # the closed loop folded over a control step (truck_env.core.closed_fold), when the base
-        # controller offers a zone-linear model and the pose is held over the chunk
-        self.fold: FoldedLoop | None = None
-        self.folds: dict[tuple, FoldedLoop] = {}  # by (pose, map): poses repeat over resets
-        self.pre_fold: np.ndarray | None = None  # (K, n_cols) its exogenous part per slot
-        self.z: np.ndarray | None = None  # controller state after the last folded step
-        self.q: np.ndarray | None = None  # the folded map's input row (reused)
-        self.fold_meas: np.ndarray | None = None  # out-row indices of the meas it reads
         self.row_meas = tuple(r[None, self.s:] for r in self.rows)  # their meas, (1, 31)
         self.w_xb_n: np.ndarray | None = None    # their [x⁺ | meas] columns, contiguous
         self.w_xub_n: np.ndarray | None = None
@@ -95,19 +86,20 @@ class OneTruck:
 
     def __getstate__(self) -> dict[str, Any]:
         # the meas rows must stay views of the work rows (a copy would make them separate
-        # arrays); the fold cache is rebuilt on demand
-        return {k: v for k, v in self.__dict__.items() if k not in ("row_meas", "folds")}
+        # arrays)
+        return {k: v for k, v in self.__dict__.items() if k != "row_meas"}
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
         self.row_meas = tuple(r[None, self.s:] for r in self.rows)
-        self.folds = {}
 
     def prefold(self, sim: TruckSim, slot0: int) -> None:
         """Multiply the precomputed inputs of slots ``slot0``… by the exogenous rows of the
         maps (after every refill; linearity: ``[x | a | e] @ W = [x | a] @ W_xa + e @ W_e``,
         equal to the one product up to the order of the sums, ~1e-16 relative)."""
         s = self.s
+        if sim.linear_loop:  # the controller's compiled loop reads the inputs as they are
+            return
         if sim.controller is None:
             w = sim._w_ctrl if not sim.per_truck else sim._w_ctrl[0]
             # the observation's meas / MEAS_SCALE as extra columns (one cast instead of a
@@ -139,46 +131,9 @@ class OneTruck:
         pre = self.pre_sub
         if pre is None or pre.shape != (sim.k_chunk, n, w.shape[1]):
             pre = self.pre_sub = np.zeros((sim.k_chunk, n, w.shape[1]))
-        exo = []
         for j in range(n):
             tail = tail_next if j == n - 1 else tail_now
-            exo.append(np.hstack((ext[:, :N_JET], roads[j], tail)))
-            np.matmul(exo[-1], w_ext, out=pre[slot0:, j])
-        self._prefold_closed(sim, slot0, ext, np.hstack(exo), w)
-
-    def _prefold_closed(self, sim: TruckSim, slot0: int, ext: np.ndarray, exo: np.ndarray,
-                        w: np.ndarray) -> None:
-        """The folded closed loop for slots ``slot0``…, if the controller has a zone-linear
-        model and the measured pose (sig columns 2–5) is one value over these slots."""
-        self.fold = None
-        model_of = getattr(sim.controller, "zone_linear_model", None)
-        col = sim._col_now
-        poses = np.vstack((ext[:, col + 2:col + N_SIG], ext[:, -1 - N_SIG + 2:-1]))
-        if model_of is None or not (poses == poses[0]).all():
-            return
-        key = tuple(poses[0].tolist())
-        fold = None if sim.per_truck else self.folds.get(key)  # per-truck maps change
-        if fold is None:
-            meas = np.zeros((1, N_MEAS))
-            meas[0, I_POSE] = poses[0]
-            model = model_of(meas)
-            n_state = getattr(sim.controller, "n_state", None)
-            if model.n_z != n_state:
-                raise ValueError(f"zone_linear_model has {model.n_z} states; the controller's "
-                                 f"n_state is {n_state} (get_state/set_state must match)")
-            fold = fold_closed_loop(w, sim.lay_p, model, sim.n_sub, sim.lim)
-            if not sim.per_truck:
-                if len(self.folds) >= FOLD_CACHE:  # randomised poses: keep it small
-                    self.folds.pop(next(iter(self.folds)))
-                self.folds[key] = fold
-        self.fold = fold
-        self.fold_meas = self.m0 + fold.meas_used  # its measurement entries in the out row
-        pre = self.pre_fold
-        if pre is None or pre.shape != (sim.k_chunk, fold.core.shape[1]):
-            pre = self.pre_fold = np.zeros((sim.k_chunk, fold.core.shape[1]))
-        np.matmul(exo, fold.exo, out=pre[slot0:])
-        if self.q is None or self.q.shape[0] != fold.core.shape[0]:
-            self.q = np.zeros(fold.core.shape[0])
+            np.matmul(np.hstack((ext[:, :N_JET], roads[j], tail)), w_ext, out=pre[slot0:, j])
 
     def terms(self, v: list[float]) -> list[float]:
         """[5 reward terms | reward] from the output row as a list (reward.py)."""
@@ -214,14 +169,11 @@ def step_one(sim: TruckSim, action: Any, n_clip: int) -> list[float]:
         out = full[:one.n_out]
     else:
         a = np.asarray(action, dtype=np.float64)
-        # the first call after a reset starts the observer: always the exact path
-        if one.fold is not None and sim.t != sim.k0[0]:
-            v = folded_one(sim, a)
-        if v is None:
-            one.z = None
-            out = substeps_one(sim, a)
+        if sim.linear_loop:  # the controller's compiled loop (sim_plant.loop_step)
+            out = loop_step(sim, (sim.actuator.residual_scale * sim.lim) * a[None],
+                            sim.ext_buf[p])[0]
         else:
-            out = sim.out[0]
+            out = substeps_one(sim, a)
     if v is None:
         sim.out = out[None]
         v = out.tolist()
@@ -267,35 +219,6 @@ def _summed_plant_map(sim: TruckSim) -> np.ndarray:
     ws[lay.base_in] += w[lay.u]
     sim.one.summed = ws
     return ws
-
-
-def folded_one(sim: TruckSim, a: np.ndarray) -> list[float] | None:
-    """The control step from the folded closed loop (:mod:`truck_env.core.closed_fold`) if all
-    its margins are within ±1: then sets ``sim.out`` and the controller's state and returns
-    the output as a list; otherwise None and nothing changed (the caller runs the exact
-    path)."""
-    one = sim.one
-    fold, q = one.fold, one.q
-    s, n_z = fold.s, fold.n_z
-    row = sim.out[0]
-    if one.z is None:
-        one.z = sim.controller.get_state()[0]
-    q[:s] = row[:s]
-    q[s:s + n_z] = one.z
-    q[s + n_z:-N_WHEELS] = row.take(one.fold_meas)
-    q[-N_WHEELS:] = a
-    q[-N_WHEELS:] *= sim.actuator.residual_scale * sim.lim
-    out = q.dot(fold.core)
-    out += one.pre_fold[sim.p]
-    v = out.tolist()
-    mg = v[fold.margins]
-    if max(mg) > 1.0 or min(mg) < -1.0:
-        return None
-    z = out[fold.z_next]
-    sim.controller.set_state(z[None])
-    one.z = z
-    sim.out = out[None, :fold.n_out]
-    return v
 
 
 def substeps_one(sim: TruckSim, a: np.ndarray) -> np.ndarray:

@@ -35,6 +35,8 @@ def substeps(sim: TruckSim, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
     ctrl, sensors = sim.controller, sim.sensors
     scale = lim if ctrl is None else sim.actuator.residual_scale * lim
     residual = scale * a
+    if sim.linear_loop:  # the whole step in the controller's compiled loop
+        return loop_step(sim, residual, ext)
     w = ext[:, :N_JET]
     # [sig | 1] measured at the end of each plant step: the start value, held over the
     # control step, then the next value at its end (what the observation reports)
@@ -94,6 +96,29 @@ def substeps(sim: TruckSim, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
     if sim.unilateral:
         contact_outputs(sim, out, true_road, road)
     return out
+
+def loop_step(sim: TruckSim, residual: np.ndarray, ext: np.ndarray) -> np.ndarray:
+    """A control step with the wide plant map wholly in the controller's ``run_linear_loop``
+    (Contract 2), the output row included: (N, n_out). The single env's hot path with an
+    ADRC-family base controller."""
+    w_plant = sim._w_plant if sim._w_plant.ndim == 3 else sim._w_plant[None]
+    out = np.empty((sim.n, w_plant.shape[2]))
+    base = sim.controller.run_linear_loop(
+        w_plant, sim._loop_rows, sim.out[:, sim._sl_meas], sim.out[:, :sim.s],
+        residual, ext[:, :N_JET], ext[:, N_JET:N_JET + N_WHEELS * sim.n_sub], sim.n_sub,
+        sim.lim, ext[:, -1 - N_SIG:], out)
+    # NaN and ±inf make the sum of squares non-finite (the last call's; an earlier one's
+    # reach the state, which the caller's margin check catches)
+    if not np.vdot(base, base) <= MAX_FORCE_SQ:
+        raise non_finite_forces(base, f"at env step {sim.t}")
+    return out
+
+
+def loop_rows(sim: TruckSim) -> np.ndarray:
+    """First rows of u, w and the road in the wide plant map (for ``run_linear_loop``)."""
+    lay = sim.lay_p
+    return np.array([lay.u.start, lay.w.start, lay.road(0).start], dtype=np.int64)
+
 
 def controller_previews(sim: TruckSim) -> np.ndarray:
     """(N, n, 1 + 2P) [speed, left heights, right heights] [m/s, m] at the distances of

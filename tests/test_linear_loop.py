@@ -1,0 +1,100 @@
+"""A base controller's compiled closed loop (Contract 2's ``run_linear_loop``) equals the
+plain plant-rate path: the same n calls and n plant steps of a control step, only summed in
+another order (the plant map's products as loops), so the outputs agree to rounding."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import truck_env  # noqa: F401  (registers the env)
+
+LOOPED = ("passive", "adrc", "madrc", "conventional", "ladrc", "lmadrc")
+
+
+def _rollout(base: str, loop: bool, steps: int = 300, seeds: tuple[int, ...] = (7,),
+             n_envs: int = 1, **kwargs: object) -> np.ndarray:
+    """Output rows of ``steps`` random-action steps per seed; ``loop=False`` switches the
+    compiled loop off before the first reset (the plain plant-rate path)."""
+    if n_envs == 1:
+        env = gym.make("FireTruckAttitude-v0", base_controller=base, **kwargs)
+        shape = env.action_space.shape
+    else:
+        env = gym.make_vec("FireTruckAttitude-v0", num_envs=n_envs,
+                           vectorization_mode="vector_entry_point", base_controller=base,
+                           **kwargs)
+        shape = env.action_space.shape
+    sim = env.unwrapped.sim
+    assert sim.linear_loop
+    sim.linear_loop = loop
+    rng = np.random.default_rng(1)
+    rows = []
+    for seed in seeds:
+        env.reset(seed=seed)
+        for _ in range(steps):
+            env.step(rng.uniform(-0.6, 0.6, shape).astype(np.float32))
+            rows.append(sim.out.copy())
+    return np.array(rows)
+
+
+def _rel(a: np.ndarray, b: np.ndarray) -> float:
+    scale = np.abs(b).max(axis=(0, 1)) + 1e-12
+    return float((np.abs(a - b) / scale).max())
+
+
+@pytest.mark.parametrize("base", LOOPED)
+@pytest.mark.parametrize("scenario", ["paper_random", "paper_sine", "bump_two_sides"])
+def test_compiled_loop_equals_the_plant_rate_path(base: str, scenario: str) -> None:
+    looped = _rollout(base, True, scenario=scenario)
+    plain = _rollout(base, False, scenario=scenario)
+    assert _rel(looped, plain) < 1e-9
+
+
+@pytest.mark.parametrize("kwargs", [
+    {"chunk_steps": 7},
+    {"randomization": {}},
+    {"force_limit_n": 8000.0},
+    {"scenario": "monitor_sweep"},
+    {"n_envs": 5, "randomization": {}},
+])
+def test_compiled_loop_equals_the_plant_rate_path_in_other_configurations(kwargs: dict
+                                                                           ) -> None:
+    """Across refills (chunk of 7) and resets, with per-truck maps (randomisation),
+    saturating forces, a moving pose (MADRC's F_l·H changes from step to step) and a small
+    vector env."""
+    looped = _rollout("madrc", True, steps=80, seeds=(1, 2), **kwargs)
+    plain = _rollout("madrc", False, steps=80, seeds=(1, 2), **kwargs)
+    assert _rel(looped, plain) < 1e-9
+
+
+@pytest.mark.parametrize("kwargs", [
+    {"actuator_lag_s": 0.02},
+    {"road_sampling": "control_linear"},
+    {"sensors": "realistic"},
+    {"tyre_contact": "unilateral"},
+])
+def test_configurations_outside_the_loop_take_the_plant_rate_path(kwargs: dict) -> None:
+    """The loop reads the applied force as the command, the road at every plant step and
+    exact readings of a linear plant: servo lag, the control-linear road, sensor errors and
+    unilateral tyres are the plain path's."""
+    env = gym.make("FireTruckAttitude-v0", base_controller="madrc", **kwargs)
+    assert not env.unwrapped.sim.linear_loop
+
+
+def test_controllers_without_a_loop_and_large_batches_take_the_plain_path() -> None:
+    env = gym.make("FireTruckAttitude-v0", base_controller="lqr")
+    assert not env.unwrapped.sim.linear_loop
+    venv = gym.make_vec("FireTruckAttitude-v0", num_envs=130,
+                        vectorization_mode="vector_entry_point", base_controller="madrc")
+    assert not venv.unwrapped.sim.linear_loop  # the narrow map: numpy's batched products
+
+
+def test_a_non_finite_force_from_the_loop_raises() -> None:
+    from truck_env.core.checks import NonFiniteError
+
+    env = gym.make("FireTruckAttitude-v0", base_controller="madrc")
+    env.reset(seed=0)
+    env.unwrapped.sim.out[0, :3] = np.nan  # a corrupted state reaches the law's attitude
+    with pytest.raises(NonFiniteError):
+        env.step(np.zeros(6, np.float32))
