@@ -55,7 +55,7 @@ from .adrc_floats import float_constants, float_step
 from .base import Controller, PoseCache, matmul_rows
 from .fal import fal
 from .gains import LinearADRCGains, NonlinearADRCGains
-from .loop_kernel import run_loop
+from .loop_kernel import loop
 
 DESIGN_MODELS = ("plant", "conventional")
 
@@ -248,8 +248,8 @@ class ADRCController(Controller):
                  else self._h_batch(meas[:, I_POSE]).T)
             np.multiply(h, meas[:, I_JET_FORCE, None], out=d)
         base = np.empty((n, 6))
-        run_loop(self._kernel_consts, z, start, d, x, meas, residual, w, road, plant_map,
-                 rows, n_sub, float(limit_n), I_ACTUATOR.start, tail, base, out)
+        loop(self._kernel_consts, z, start, d, x, meas, residual, w, road, plant_map, rows,
+             n_sub, float(limit_n), I_ACTUATOR.start, tail, base, out)
         if self._fast:
             self._zf = z[0].tolist()
         else:

@@ -105,24 +105,13 @@ def _last_step(wp: np.ndarray, k: int, rows: np.ndarray, x: np.ndarray, u: np.nd
 
 
 @numba.njit(cache=True)
-def run_loop(c: np.ndarray, z: np.ndarray, start: np.ndarray, d: np.ndarray,
-             x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
-             road: np.ndarray, wp: np.ndarray, rows: np.ndarray, n_sub: int, lim: float,
-             act0: int, tail: np.ndarray, base_out: np.ndarray, out: np.ndarray,
-             with_law: bool = True) -> None:
-    """Every truck i one control step: n_sub controller calls and plant steps.
-
-    ``x`` (N, s) the plant state; ``meas`` (N, ·) the reading the first call reads
-    (attitude, rates, applied forces from column ``act0``); ``r`` (N, 6) the residual [N];
-    ``w`` (N, 3) the held jet input; ``road`` (N, 6·n_sub) the road at each plant step [m];
-    ``tail`` (N, 7) [sig | 1] at the step's end; ``wp`` (K, n_in, n_out) the wide plant map
-    of truck_env.core.fused (rows [x | u | base | w | road | sig | 1], ``rows`` = the first
-    rows of u, w and road; columns [x⁺ | measurement | …]; K = 1 shared or K = N per
-    truck); ``z`` (N, 9), ``start`` (N,) bool, ``d`` (N, 3) as :func:`_law` (``with_law``
-    False: zero force, the passive suspension; ``c``, ``z``, ``d`` unused). Writes each
-    truck's output row (the map's row of the last plant step) to ``out`` and the last call's
-    forces to ``base_out``; ``z`` is updated."""
-    n, s = x.shape
+def _run_range(i0: int, i1: int, c: np.ndarray, z: np.ndarray, start: np.ndarray,
+               d: np.ndarray, x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
+               road: np.ndarray, wp: np.ndarray, rows: np.ndarray, n_sub: int, lim: float,
+               act0: int, tail: np.ndarray, base_out: np.ndarray, out: np.ndarray,
+               with_law: bool) -> None:
+    """:func:`run_loop` for trucks i0 … i1−1, with its own scratch arrays."""
+    s = x.shape[1]
     ru, rw, rr = rows[0], rows[1], rows[2]
     xs = np.empty(s)
     xn = np.empty(s)
@@ -133,7 +122,7 @@ def run_loop(c: np.ndarray, z: np.ndarray, start: np.ndarray, d: np.ndarray,
     virtual = np.empty(3)
     zi = np.empty(9)
     di = np.empty(3)
-    for i in range(n):
+    for i in range(i0, i1):
         k = i if wp.shape[0] > 1 else 0
         for a in range(s):
             xs[a] = x[i, a]
@@ -177,3 +166,49 @@ def run_loop(c: np.ndarray, z: np.ndarray, start: np.ndarray, d: np.ndarray,
             base_out[i, a] = base[a]
         _last_step(wp, k, rows, xs, u, base, w[i], road[i, 6 * (n_sub - 1):], tail[i],
                    out[i])
+
+
+@numba.njit(cache=True)
+def run_loop(c: np.ndarray, z: np.ndarray, start: np.ndarray, d: np.ndarray,
+             x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
+             road: np.ndarray, wp: np.ndarray, rows: np.ndarray, n_sub: int, lim: float,
+             act0: int, tail: np.ndarray, base_out: np.ndarray, out: np.ndarray,
+             with_law: bool = True) -> None:
+    """Every truck i one control step: n_sub controller calls and plant steps.
+
+    ``x`` (N, s) the plant state; ``meas`` (N, ·) the reading the first call reads
+    (attitude, rates, applied forces from column ``act0``); ``r`` (N, 6) the residual [N];
+    ``w`` (N, 3) the held jet input; ``road`` (N, 6·n_sub) the road at each plant step [m];
+    ``tail`` (N, 7) [sig | 1] at the step's end; ``wp`` (K, n_in, n_out) the wide plant map
+    of truck_env.core.fused (rows [x | u | base | w | road | sig | 1], ``rows`` = the first
+    rows of u, w and road; columns [x⁺ | measurement | …]; K = 1 shared or K = N per
+    truck); ``z`` (N, 9), ``start`` (N,) bool, ``d`` (N, 3) as :func:`_law` (``with_law``
+    False: zero force, the passive suspension; ``c``, ``z``, ``d`` unused). Writes each
+    truck's output row (the map's row of the last plant step) to ``out`` and the last call's
+    forces to ``base_out``; ``z`` is updated."""
+    _run_range(0, x.shape[0], c, z, start, d, x, meas, r, w, road, wp, rows, n_sub, lim, act0, tail,
+                   base_out, out, with_law)
+
+
+BLOCK = 256
+"""Trucks per task of :func:`run_loop_parallel`."""
+
+
+@numba.njit(cache=True, parallel=True)
+def run_loop_parallel(c: np.ndarray, z: np.ndarray, start: np.ndarray, d: np.ndarray,
+             x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
+             road: np.ndarray, wp: np.ndarray, rows: np.ndarray, n_sub: int, lim: float,
+             act0: int, tail: np.ndarray, base_out: np.ndarray, out: np.ndarray,
+             with_law: bool = True) -> None:
+    """:func:`run_loop` with blocks of :data:`BLOCK` trucks over numba's threads."""
+    n = x.shape[0]
+    for kb in numba.prange((n + BLOCK - 1) // BLOCK):
+        _run_range(kb * BLOCK, min(n, (kb + 1) * BLOCK), c, z, start, d, x, meas, r, w,
+                   road, wp, rows, n_sub, lim, act0, tail, base_out, out, with_law)
+
+
+def loop(*args: object) -> None:
+    """:func:`run_loop` (arguments as there), over numba's threads from two blocks of trucks
+    on (below, starting the threads costs more than they save)."""
+    x = args[4]
+    (run_loop_parallel if x.shape[0] >= 2 * BLOCK else run_loop)(*args)  # type: ignore

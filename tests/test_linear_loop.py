@@ -82,12 +82,23 @@ def test_configurations_outside_the_loop_take_the_plant_rate_path(kwargs: dict) 
     assert not env.unwrapped.sim.linear_loop
 
 
-def test_controllers_without_a_loop_and_large_batches_take_the_plain_path() -> None:
+def test_controllers_without_a_loop_take_the_plain_path() -> None:
     env = gym.make("FireTruckAttitude-v0", base_controller="lqr")
     assert not env.unwrapped.sim.linear_loop
-    venv = gym.make_vec("FireTruckAttitude-v0", num_envs=130,
-                        vectorization_mode="vector_entry_point", base_controller="madrc")
-    assert not venv.unwrapped.sim.linear_loop  # the narrow map: numpy's batched products
+
+
+def test_large_batches_loop_over_the_wide_map_in_blocks_over_threads() -> None:
+    """From 2 blocks of trucks on (loop_kernel.BLOCK) the loop runs over numba's threads; a
+    controller with a loop keeps the wide map at every N, one without takes the narrow one."""
+    from baselines.loop_kernel import BLOCK
+
+    n = 2 * BLOCK + 3  # two full blocks and a part
+    looped = _rollout("madrc", True, steps=30, n_envs=n)
+    plain = _rollout("madrc", False, steps=30, n_envs=n)
+    assert _rel(looped, plain) < 1e-9
+    lqr = gym.make_vec("FireTruckAttitude-v0", num_envs=n,
+                       vectorization_mode="vector_entry_point", base_controller="lqr")
+    assert lqr.unwrapped.sim.lean and not lqr.unwrapped.sim.linear_loop
 
 
 def test_a_non_finite_force_from_the_loop_raises() -> None:

@@ -132,7 +132,13 @@ class TruckSim:
                                                                c == "wheel_lift")
                                   for c in TERMINATIONS[1:]])
         self.per_truck = False
-        self.lean = self.n >= LEAN_MIN_ENVS if lean is None else bool(lean)
+        # a controller that runs whole control steps in its compiled loop (Contract 2) takes
+        # them with the wide map at every N: measured faster than the narrow map's numpy path
+        loop = (hasattr(controller, "run_linear_loop") and sensors.ideal and not max_delay_steps
+                and not (self.unilateral or self.lagged or self.road_linear)
+                and not getattr(controller, "preview_distances_m", ()))
+        self.lean = self.n >= LEAN_MIN_ENVS and not loop if lean is None else bool(lean)
+        self.linear_loop = loop and not self.lean
         self.completer = LeanCompleter(self.lay_c, self.spec,
                                        np.asarray(params.vehicle.tyre_stiffness_n_per_m))
         self._col_now = N_JET + N_WHEELS * self.n_road  # ext column of [sig(k) | 1]
@@ -188,10 +194,6 @@ class TruckSim:
         self._make_views()
         # the single env's fast path (truck_env.core.sim_one): N = 1 with the wide product
         fast = self.sensors is None and not self._ctrl_preview.size and not self.unilateral
-        # a controller that runs its calls and the plant steps between them itself (Contract
-        # 2), with the wide map only: at N >= LEAN_MIN_ENVS numpy's batched products win
-        self.linear_loop = fast and not self.lagged and not self.road_linear and \
-            not self.lean and hasattr(controller, "run_linear_loop")
         self._loop_rows = loop_rows(self)
         self.one = OneTruck(self) if single and self.n == 1 and not self.lean and fast else None
         self._last_terms: list[float] = [0.0] * (len(REWARD_TERMS) + 1)
