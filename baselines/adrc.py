@@ -55,7 +55,7 @@ from .adrc_floats import float_constants, float_step
 from .base import Controller, PoseCache, matmul_rows
 from .fal import fal
 from .gains import LinearADRCGains, NonlinearADRCGains
-from .loop_kernel import loop
+from .loop_kernel import PARALLEL_FROM, run_loop, run_loop_parallel
 
 DESIGN_MODELS = ("plant", "conventional")
 
@@ -173,6 +173,7 @@ class ADRCController(Controller):
         self._pose_key: Any = None
         self._h: Any = None
         self._kernel_consts: np.ndarray | None = None  # run_linear_loop's, made at first use
+        self._loop_work: tuple[np.ndarray, ...] = ()
         if self._fast:
             self._init_floats(k)
         else:
@@ -226,7 +227,8 @@ class ADRCController(Controller):
                         ) -> np.ndarray:
         """A whole control step, the n calls and the n plant steps, in one compiled loop
         (:func:`baselines.loop_kernel.run_loop`, whose docstring gives the arguments):
-        writes each truck's output row into ``out``; returns the last call's forces [N]."""
+        writes each truck's output row into ``out``; returns the last call's forces [N] (the
+        same array from every call, overwritten by the next)."""
         n = self.n_envs
         if self._kernel_consts is None:
             k = _channel_constants(self.gains)
@@ -234,22 +236,28 @@ class ADRCController(Controller):
             self._kernel_consts = np.concatenate(
                 [np.asarray(p, dtype=float) for p in float_constants(self.B, self.T, ch,
                                                                       self.dt_s)])
-        if self._fast:
-            z = np.array([self._zf])
-            start = np.array([self._start_pending])
+            # its state, start flags, jet terms and forces, reused by every call
+            self._loop_work = (np.zeros((n, 9)), np.zeros(n, dtype=bool), np.zeros((n, 3)),
+                               np.zeros((n, 6)))
+        z, start, d, base = self._loop_work
+        if self._fast:  # the float backend's state and, for MADRC, F_l·H on floats
+            z[0] = self._zf
+            start[0] = self._start_pending
+            if self.jet_model:
+                h = self._jet_gain_floats(meas[0, I_POSE].tolist())
+                f_l = float(meas[0, I_JET_FORCE])
+                d[0] = (f_l * h[0], f_l * h[1], f_l * h[2])
         else:
-            z = self._z.transpose(2, 1, 0).reshape(n, 9)  # channel-major rows, a copy
-            start = self._pending & self._start_pending
+            z[:] = self._z.transpose(2, 1, 0).reshape(n, 9)  # channel-major rows
+            np.logical_and(self._pending, self._start_pending, out=start)
             self._pending[:] = False
+            if self.jet_model:  # F_l·H (eq 30) at the measured pose, held over the step
+                np.multiply(self._h_batch(meas[:, I_POSE]).T, meas[:, I_JET_FORCE, None],
+                            out=d)
         self._start_pending = False
-        d = np.zeros((n, 3))
-        if self.jet_model:  # F_l·H (eq 30) at the measured pose, held over the step
-            h = (np.array([self._jet_gain_floats(meas[0, I_POSE].tolist())]) if self._fast
-                 else self._h_batch(meas[:, I_POSE]).T)
-            np.multiply(h, meas[:, I_JET_FORCE, None], out=d)
-        base = np.empty((n, 6))
-        loop(self._kernel_consts, z, start, d, x, meas, residual, w, road, plant_map, rows,
-             n_sub, float(limit_n), I_ACTUATOR.start, tail, base, out)
+        kernel = run_loop_parallel if n >= PARALLEL_FROM else run_loop
+        kernel(self._kernel_consts, z, start, d, x, meas, residual, w, road, plant_map, rows,
+               n_sub, float(limit_n), I_ACTUATOR.start, tail, base, out, True)
         if self._fast:
             self._zf = z[0].tolist()
         else:

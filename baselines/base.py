@@ -18,7 +18,7 @@ from truck_env.physics.params import N_WHEELS, TruckParams
 from truck_env.physics.sensors import I_ACTUATOR, N_MEAS
 from truck_env.physics.validation import check_int, check_real
 
-from .loop_kernel import loop
+from .loop_kernel import PARALLEL_FROM, run_loop, run_loop_parallel
 
 
 def check_common(params: TruckParams, dt_s: float, n_envs: int) -> None:
@@ -108,9 +108,10 @@ class PassiveController(Controller):
         ``run_linear_loop``, :func:`baselines.loop_kernel.run_loop`); returns the forces."""
         n = self.n_envs
         base = np.zeros((n, N_WHEELS))
-        loop(_NO_CONSTANTS, np.zeros((n, 9)), np.zeros(n, dtype=bool), np.zeros((n, 3)), x,
-             meas, residual, w, road, plant_map, rows, n_sub, float(limit_n),
-             I_ACTUATOR.start, tail, base, out, False)
+        kernel = run_loop_parallel if n >= PARALLEL_FROM else run_loop
+        kernel(_NO_CONSTANTS, np.zeros((n, 9)), np.zeros(n, dtype=bool), np.zeros((n, 3)), x,
+               meas, residual, w, road, plant_map, rows, n_sub, float(limit_n),
+               I_ACTUATOR.start, tail, base, out, False)
         return base
 
 

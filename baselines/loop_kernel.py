@@ -192,6 +192,9 @@ def run_loop(c: np.ndarray, z: np.ndarray, start: np.ndarray, d: np.ndarray,
 
 BLOCK = 256
 """Trucks per task of :func:`run_loop_parallel`."""
+PARALLEL_FROM = 2 * BLOCK
+"""Trucks from which callers take :func:`run_loop_parallel` (below, starting the threads
+costs more than they save)."""
 
 
 @numba.njit(cache=True, parallel=True)
@@ -206,9 +209,3 @@ def run_loop_parallel(c: np.ndarray, z: np.ndarray, start: np.ndarray, d: np.nda
         _run_range(kb * BLOCK, min(n, (kb + 1) * BLOCK), c, z, start, d, x, meas, r, w,
                    road, wp, rows, n_sub, lim, act0, tail, base_out, out, with_law)
 
-
-def loop(*args: object) -> None:
-    """:func:`run_loop` (arguments as there), over numba's threads from two blocks of trucks
-    on (below, starting the threads costs more than they save)."""
-    x = args[4]
-    (run_loop_parallel if x.shape[0] >= 2 * BLOCK else run_loop)(*args)  # type: ignore
