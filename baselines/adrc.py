@@ -223,8 +223,8 @@ class ADRCController(Controller):
     # ------------------------------------------------- compiled closed loop (Contract 2, opt.)
     def run_linear_loop(self, plant_map: np.ndarray, rows: np.ndarray, meas: np.ndarray,
                         x: np.ndarray, residual: np.ndarray, w: np.ndarray, road: np.ndarray,
-                        n_sub: int, limit_n: float, tail: np.ndarray, out: np.ndarray
-                        ) -> np.ndarray:
+                        n_sub: int, limit_n: float, tail: np.ndarray, out: np.ndarray,
+                        reach: np.ndarray, fed: np.ndarray) -> np.ndarray:
         """A whole control step, the n calls and the n plant steps, in one compiled loop
         (:func:`baselines.loop_kernel.run_loop`, whose docstring gives the arguments):
         writes each truck's output row into ``out``; returns the last call's forces [N] (the
@@ -257,7 +257,7 @@ class ADRCController(Controller):
         self._start_pending = False
         kernel = run_loop_parallel if n >= PARALLEL_FROM else run_loop
         kernel(self._kernel_consts, z, start, d, x, meas, residual, w, road, plant_map, rows,
-               n_sub, float(limit_n), I_ACTUATOR.start, tail, base, out, True)
+               n_sub, float(limit_n), I_ACTUATOR.start, tail, base, out, True, reach, fed)
         if self._fast:
             self._zf = z[0].tolist()
         else:

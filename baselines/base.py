@@ -102,8 +102,8 @@ class PassiveController(Controller):
 
     def run_linear_loop(self, plant_map: np.ndarray, rows: np.ndarray, meas: np.ndarray,
                         x: np.ndarray, residual: np.ndarray, w: np.ndarray, road: np.ndarray,
-                        n_sub: int, limit_n: float, tail: np.ndarray, out: np.ndarray
-                        ) -> np.ndarray:
+                        n_sub: int, limit_n: float, tail: np.ndarray, out: np.ndarray,
+                        reach: np.ndarray, fed: np.ndarray) -> np.ndarray:
         """A whole control step with zero force in one compiled loop (Contract 2's optional
         ``run_linear_loop``, :func:`baselines.loop_kernel.run_loop`); returns the forces."""
         n = self.n_envs
@@ -111,7 +111,7 @@ class PassiveController(Controller):
         kernel = run_loop_parallel if n >= PARALLEL_FROM else run_loop
         kernel(_NO_CONSTANTS, np.zeros((n, 9)), np.zeros(n, dtype=bool), np.zeros((n, 3)), x,
                meas, residual, w, road, plant_map, rows, n_sub, float(limit_n),
-               I_ACTUATOR.start, tail, base, out, False)
+               I_ACTUATOR.start, tail, base, out, False, reach, fed)
         return base
 
 

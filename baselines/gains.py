@@ -40,8 +40,8 @@ from truck_env.physics.validation import check_real
 
 N_CHANNELS = 3
 FAL_DELTA_RANGE = (1e-6, 10.0)
-"""Allowed fal zone half-width δ [m, rad, m/s, rad/s] (the linear probe of
-``baselines.base.probe_linear`` moves by 1e-9, well inside the smallest zone)."""
+"""Allowed fal zone half-width δ [m, rad, m/s, rad/s] (toward zero the zone's slope
+δ^(α−1) of eq 34 grows without bound for α < 1)."""
 CHANNEL_NAMES = ("heave", "pitch", "roll")
 CHANNEL_UNITS = ("m", "rad", "rad")
 

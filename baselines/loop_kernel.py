@@ -109,10 +109,11 @@ def _run_range(i0: int, i1: int, c: np.ndarray, z: np.ndarray, start: np.ndarray
                d: np.ndarray, x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
                road: np.ndarray, wp: np.ndarray, rows: np.ndarray, n_sub: int, lim: float,
                act0: int, tail: np.ndarray, base_out: np.ndarray, out: np.ndarray,
-               with_law: bool) -> None:
+               with_law: bool, reach: np.ndarray, fed: np.ndarray) -> None:
     """:func:`run_loop` for trucks i0 … i1−1, with its own scratch arrays."""
     s = x.shape[1]
     ru, rw, rr = rows[0], rows[1], rows[2]
+    unilateral = reach.shape[0] > 0
     xs = np.empty(s)
     xn = np.empty(s)
     y = np.empty(3)
@@ -122,6 +123,7 @@ def _run_range(i0: int, i1: int, c: np.ndarray, z: np.ndarray, start: np.ndarray
     virtual = np.empty(3)
     zi = np.empty(9)
     di = np.empty(3)
+    zr = np.empty(6)
     for i in range(i0, i1):
         k = i if wp.shape[0] > 1 else 0
         for a in range(s):
@@ -143,6 +145,12 @@ def _run_range(i0: int, i1: int, c: np.ndarray, z: np.ndarray, start: np.ndarray
             for a in range(6):
                 v = base[a] + r[i, a]
                 u[a] = lim if v > lim else (-lim if v < -lim else v)
+                # unilateral tyres: the road at which a lifted wheel's linear tyre carries
+                # nothing (physics.tyre_contact.effective_road_m), from the wheel x[3 + a]
+                v = road[i, 6 * j + a]
+                if unilateral:
+                    v = max(v, xs[3 + a] - reach[i, a])
+                zr[a] = v
             if j == n_sub - 1:
                 break
             # x⁺ and the attitude reading: each input times its map row (contiguous columns)
@@ -157,15 +165,16 @@ def _run_range(i0: int, i1: int, c: np.ndarray, z: np.ndarray, start: np.ndarray
             for b in range(3):
                 _axpy(wp, k, rw + b, w[i, b], xn, y, s)
             for b in range(6):
-                _axpy(wp, k, rr + b, road[i, 6 * j + b], xn, y, s)
+                _axpy(wp, k, rr + b, zr[b], xn, y, s)
             for a in range(s):
                 xs[a] = xn[a]
         for a in range(9):
             z[i, a] = zi[a]
         for a in range(6):
             base_out[i, a] = base[a]
-        _last_step(wp, k, rows, xs, u, base, w[i], road[i, 6 * (n_sub - 1):], tail[i],
-                   out[i])
+            if unilateral:
+                fed[i, a] = zr[a]
+        _last_step(wp, k, rows, xs, u, base, w[i], zr, tail[i], out[i])
 
 
 @numba.njit(cache=True)
@@ -173,7 +182,7 @@ def run_loop(c: np.ndarray, z: np.ndarray, start: np.ndarray, d: np.ndarray,
              x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
              road: np.ndarray, wp: np.ndarray, rows: np.ndarray, n_sub: int, lim: float,
              act0: int, tail: np.ndarray, base_out: np.ndarray, out: np.ndarray,
-             with_law: bool = True) -> None:
+             with_law: bool, reach: np.ndarray, fed: np.ndarray) -> None:
     """Every truck i one control step: n_sub controller calls and plant steps.
 
     ``x`` (N, s) the plant state; ``meas`` (N, ·) the reading the first call reads
@@ -183,11 +192,13 @@ def run_loop(c: np.ndarray, z: np.ndarray, start: np.ndarray, d: np.ndarray,
     of truck_env.core.fused (rows [x | u | base | w | road | sig | 1], ``rows`` = the first
     rows of u, w and road; columns [x⁺ | measurement | …]; K = 1 shared or K = N per
     truck); ``z`` (N, 9), ``start`` (N,) bool, ``d`` (N, 3) as :func:`_law` (``with_law``
-    False: zero force, the passive suspension; ``c``, ``z``, ``d`` unused). Writes each
-    truck's output row (the map's row of the last plant step) to ``out`` and the last call's
-    forces to ``base_out``; ``z`` is updated."""
-    _run_range(0, x.shape[0], c, z, start, d, x, meas, r, w, road, wp, rows, n_sub, lim, act0, tail,
-                   base_out, out, with_law)
+    False: zero force, the passive suspension; ``c``, ``z``, ``d`` unused). ``reach``
+    (N, 6) the static tyre deflections δ0 [m] for unilateral tyres (each plant step fed the
+    effective road, the last one's written to ``fed`` (N, 6)), or empty (bilateral). Writes
+    each truck's output row (the map's row of the last plant step) to ``out`` and the last
+    call's forces to ``base_out``; ``z`` is updated."""
+    _run_range(0, x.shape[0], c, z, start, d, x, meas, r, w, road, wp, rows, n_sub, lim,
+               act0, tail, base_out, out, with_law, reach, fed)
 
 
 BLOCK = 256
@@ -199,13 +210,14 @@ costs more than they save)."""
 
 @numba.njit(cache=True, parallel=True)
 def run_loop_parallel(c: np.ndarray, z: np.ndarray, start: np.ndarray, d: np.ndarray,
-             x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
-             road: np.ndarray, wp: np.ndarray, rows: np.ndarray, n_sub: int, lim: float,
-             act0: int, tail: np.ndarray, base_out: np.ndarray, out: np.ndarray,
-             with_law: bool = True) -> None:
+                      x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
+                      road: np.ndarray, wp: np.ndarray, rows: np.ndarray, n_sub: int,
+                      lim: float, act0: int, tail: np.ndarray, base_out: np.ndarray,
+                      out: np.ndarray, with_law: bool, reach: np.ndarray,
+                      fed: np.ndarray) -> None:
     """:func:`run_loop` with blocks of :data:`BLOCK` trucks over numba's threads."""
     n = x.shape[0]
     for kb in numba.prange((n + BLOCK - 1) // BLOCK):
         _run_range(kb * BLOCK, min(n, (kb + 1) * BLOCK), c, z, start, d, x, meas, r, w,
-                   road, wp, rows, n_sub, lim, act0, tail, base_out, out, with_law)
-
+                   road, wp, rows, n_sub, lim, act0, tail, base_out, out, with_law, reach,
+                   fed)

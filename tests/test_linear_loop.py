@@ -9,6 +9,8 @@ import numpy as np
 import pytest
 
 import truck_env  # noqa: F401  (registers the env)
+from truck_env.core.fused import Layout
+from truck_env.physics.plant import N_STATE
 
 LOOPED = ("passive", "adrc", "madrc", "conventional", "ladrc", "lmadrc")
 
@@ -72,14 +74,26 @@ def test_compiled_loop_equals_the_plant_rate_path_in_other_configurations(kwargs
     {"actuator_lag_s": 0.02},
     {"road_sampling": "control_linear"},
     {"sensors": "realistic"},
-    {"tyre_contact": "unilateral"},
 ])
 def test_configurations_outside_the_loop_take_the_plant_rate_path(kwargs: dict) -> None:
     """The loop reads the applied force as the command, the road at every plant step and
-    exact readings of a linear plant: servo lag, the control-linear road, sensor errors and
-    unilateral tyres are the plain path's."""
+    exact readings: servo lag, the control-linear road and sensor errors are the plain
+    path's."""
     env = gym.make("FireTruckAttitude-v0", base_controller="madrc", **kwargs)
     assert not env.unwrapped.sim.linear_loop
+
+
+@pytest.mark.parametrize("base", ["madrc", "passive"])
+def test_compiled_loop_with_unilateral_tyres_equals_the_plant_rate_path(base: str) -> None:
+    """Over a 10 cm bump at 20 km/h the front wheels leave the road and land again: the
+    loop's effective road (max(z_r, z_w − δ0) at every plant step) is the plain path's."""
+    kw = {"scenario": "bump_two_sides", "tyre_contact": "unilateral",
+          "scenario_kwargs": {"height_m": 0.1, "speed_kmh": 20.0, "max_flow_lps": 0.0}}
+    looped = _rollout(base, True, steps=200, **kw)
+    plain = _rollout(base, False, steps=200, **kw)
+    tyre = Layout(N_STATE, 10, with_now=True).tyre  # the output row's tyre loads
+    assert (looped[:, 0, tyre] == 0.0).any()  # a wheel was in the air
+    assert _rel(looped, plain) < 1e-9
 
 
 def test_controllers_without_a_loop_take_the_plain_path() -> None:

@@ -135,7 +135,7 @@ class TruckSim:
         # a controller that runs whole control steps in its compiled loop (Contract 2) takes
         # them with the wide map at every N: measured faster than the narrow map's numpy path
         loop = (hasattr(controller, "run_linear_loop") and sensors.ideal and not max_delay_steps
-                and not (self.unilateral or self.lagged or self.road_linear)
+                and not (self.lagged or self.road_linear)
                 and not getattr(controller, "preview_distances_m", ()))
         self.lean = self.n >= LEAN_MIN_ENVS and not loop if lean is None else bool(lean)
         self.linear_loop = loop and not self.lean

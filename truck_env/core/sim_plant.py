@@ -100,18 +100,28 @@ def substeps(sim: TruckSim, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
 def loop_step(sim: TruckSim, residual: np.ndarray, ext: np.ndarray) -> np.ndarray:
     """A control step with the wide plant map wholly in the controller's ``run_linear_loop``
     (Contract 2), the output row included: (N, n_out). The single env's hot path with an
-    ADRC-family base controller."""
+    ADRC-family base controller; with unilateral tyres the loop feeds the effective road and
+    the outputs are then rewritten from the true one (:mod:`truck_env.core.contact`)."""
     w_plant = sim._w_plant if sim._w_plant.ndim == 3 else sim._w_plant[None]
     out = np.empty((sim.n, w_plant.shape[2]))
+    road = ext[:, N_JET:N_JET + N_WHEELS * sim.n_sub]
+    # unilateral tyres: each truck's static tyre deflection δ0 [m], and the road fed last
+    reach = sim.static_tyre / sim._kt if sim.unilateral else _NO_REACH
+    fed = np.empty((sim.n, N_WHEELS)) if sim.unilateral else _NO_REACH
     base = sim.controller.run_linear_loop(
-        w_plant, sim._loop_rows, sim.out[:, sim._sl_meas], sim.out[:, :sim.s],
-        residual, ext[:, :N_JET], ext[:, N_JET:N_JET + N_WHEELS * sim.n_sub], sim.n_sub,
-        sim.lim, ext[:, -1 - N_SIG:], out)
+        w_plant, sim._loop_rows, sim.out[:, sim._sl_meas], sim.out[:, :sim.s], residual,
+        ext[:, :N_JET], road, sim.n_sub, sim.lim, ext[:, -1 - N_SIG:], out, reach, fed)
     # NaN and ±inf make the sum of squares non-finite (the last call's; an earlier one's
     # reach the state, which the caller's margin check catches)
     if not np.vdot(base, base) <= MAX_FORCE_SQ:
         raise non_finite_forces(base, f"at env step {sim.t}")
+    if sim.unilateral:
+        contact_outputs(sim, out, road[:, -N_WHEELS:], fed)
     return out
+
+
+_NO_REACH = np.zeros((0, N_WHEELS))
+"""run_linear_loop's ``reach`` and ``fed`` for bilateral tyres (numba takes no None)."""
 
 
 def loop_rows(sim: TruckSim) -> np.ndarray:
