@@ -23,8 +23,10 @@ no physics of its own:
   with a base controller the plant-rate samples are interpolated from the same two;
 * reward terms and termination codes from the fused outputs;
 * with a base controller, imperfect sensors or unilateral tyres, n plant-rate products per
-  control step (:mod:`truck_env.core.sim_plant`); resets in :mod:`truck_env.core.sim_reset`,
-  refills in :mod:`truck_env.core.sim_fill`, info dicts in :mod:`truck_env.core.sim_info`;
+  control step (:mod:`truck_env.core.sim_plant`), or the controller's own compiled loop over
+  them (Contract 2's ``run_linear_loop``, ``TruckSim.linear_loop``: the wide map at every N);
+  resets in :mod:`truck_env.core.sim_reset`, refills in :mod:`truck_env.core.sim_fill`, info
+  dicts in :mod:`truck_env.core.sim_info`;
 * the single env (N = 1, wide product) steps through :mod:`truck_env.core.sim_one`: the same maps
   with one 1-D product and the small derived quantities in plain Python (not with sensor
   errors, a controller that reads the road preview, or unilateral tyres: the batched path).
@@ -49,11 +51,7 @@ from ..physics.actuator import ActuatorParams
 from ..physics.params import N_WHEELS, TruckParams
 from ..physics.plant import N_JET, N_STATE
 from ..physics.sensor_errors import IDEAL, SensorErrors
-from ..physics.sensors import (
-    MEAS_SCALE,
-    N_LINEAR,
-    N_MEAS,
-)
+from ..physics.sensors import MEAS_SCALE, N_LINEAR, N_MEAS
 from ..physics.tyre_contact import check_tyre_contact
 from ..physics.validation import check_int
 from .checks import non_finite_state
