@@ -30,6 +30,8 @@ def _rollout(base: str, loop: bool, steps: int = 300, seeds: tuple[int, ...] = (
     sim = env.unwrapped.sim
     assert sim.linear_loop
     sim.linear_loop = loop
+    if not loop and sim.unilateral:
+        sim.one = None  # the single env's own plant-rate path has no tyre contact
     rng = np.random.default_rng(1)
     rows = []
     for seed in seeds:

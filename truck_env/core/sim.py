@@ -29,7 +29,8 @@ no physics of its own:
   dicts in :mod:`truck_env.core.sim_info`;
 * the single env (N = 1, wide product) steps through :mod:`truck_env.core.sim_one`: the same maps
   with one 1-D product and the small derived quantities in plain Python (not with sensor
-  errors, a controller that reads the road preview, or unilateral tyres: the batched path).
+  errors, a controller that reads the road preview, or unilateral tyres without a compiled
+  loop: the batched path).
 
 Time grid: control step k covers t ∈ [kT, (k+1)T); plant sub-step j samples the road at
 t = kT + j·dt (default; ``control_linear``: (1 − j/n)·z(kT) + (j/n)·z((k+1)T));
@@ -191,7 +192,9 @@ class TruckSim:
         self._any_clipped = False
         self._make_views()
         # the single env's fast path (truck_env.core.sim_one): N = 1 with the wide product
-        fast = self.sensors is None and not self._ctrl_preview.size and not self.unilateral
+        # (unilateral tyres only through a controller's loop, which handles the contact)
+        fast = self.sensors is None and not self._ctrl_preview.size and \
+            (not self.unilateral or self.linear_loop)
         self._loop_rows = loop_rows(self)
         self.one = OneTruck(self) if single and self.n == 1 and not self.lean and fast else None
         self._last_terms: list[float] = [0.0] * (len(REWARD_TERMS) + 1)
