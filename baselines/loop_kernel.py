@@ -20,6 +20,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from truck_env.core.checks import MAX_FORCE_SQ
 from truck_env.physics.sensors import I_ATTITUDE, I_RATES
 
 _ATT = I_ATTITUDE.start
@@ -126,6 +127,7 @@ def _run_range(i0: int, i1: int, c: np.ndarray, z: np.ndarray, start: np.ndarray
     zr = np.empty(6)
     for i in range(i0, i1):
         k = i if wp.shape[0] > 1 else 0
+        flagged = False  # a call's forces non-finite or beyond 1e30 N (Contract 2's check)
         for a in range(s):
             xs[a] = x[i, a]
         for a in range(3):
@@ -140,6 +142,13 @@ def _run_range(i0: int, i1: int, c: np.ndarray, z: np.ndarray, start: np.ndarray
         for j in range(n_sub):
             if with_law:
                 _law(c, zi, y, u, di, start[i] and j == 0, rates, virtual, base)
+                ss = 0.0
+                for a in range(6):
+                    ss += base[a] * base[a]
+                if not flagged and not ss <= MAX_FORCE_SQ:  # NaN fails the comparison
+                    flagged = True
+                    for a in range(6):
+                        base_out[i, a] = base[a]
             else:
                 base[:] = 0.0
             for a in range(6):
@@ -171,7 +180,8 @@ def _run_range(i0: int, i1: int, c: np.ndarray, z: np.ndarray, start: np.ndarray
         for a in range(9):
             z[i, a] = zi[a]
         for a in range(6):
-            base_out[i, a] = base[a]
+            if not flagged:
+                base_out[i, a] = base[a]
             if unilateral:
                 fed[i, a] = zr[a]
         _last_step(wp, k, rows, xs, u, base, w[i], zr, tail[i], out[i])
@@ -192,7 +202,8 @@ def run_loop(c: np.ndarray, z: np.ndarray, start: np.ndarray, d: np.ndarray,
     of truck_env.core.fused (rows [x | u | base | w | road | sig | 1], ``rows`` = the first
     rows of u, w and road; columns [x⁺ | measurement | …]; K = 1 shared or K = N per
     truck); ``z`` (N, 9), ``start`` (N,) bool, ``d`` (N, 3) as :func:`_law` (``with_law``
-    False: zero force, the passive suspension; ``c``, ``z``, ``d`` unused). ``reach``
+    False: zero force, the passive suspension; ``c``, ``z``, ``d`` unused; a call whose forces
+    are non-finite or beyond 1e30 N leaves them in ``base_out``, for the env's check). ``reach``
     (N, 6) the static tyre deflections δ0 [m] for unilateral tyres (each plant step fed the
     effective road, the last one's written to ``fed`` (N, 6)), or empty (bilateral). Writes
     each truck's output row (the map's row of the last plant step) to ``out`` and the last

@@ -8,30 +8,61 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+import baselines
 import truck_env  # noqa: F401  (registers the env)
+from baselines.base import PassiveController
+from truck_env.controllers import register_controller
 from truck_env.core.fused import Layout
 from truck_env.physics.plant import N_STATE
 
 LOOPED = ("passive", "adrc", "madrc", "conventional", "ladrc", "lmadrc")
 
 
+class _Plain:
+    """A looped baselines controller behind the plain Contract 2 interface only (no
+    ``run_linear_loop``): the env's plant-rate path, the reference."""
+
+    meas_used_during_call_only = True
+
+    def __init__(self, inner: object) -> None:
+        self._inner = inner
+        self.n_envs, self.n_state = inner.n_envs, inner.n_state
+
+    def compute(self, meas: np.ndarray) -> np.ndarray:
+        return self._inner.compute(meas)
+
+    def reset(self, mask: np.ndarray | None = None) -> None:
+        self._inner.reset(mask)
+
+    def get_state(self) -> np.ndarray:
+        return self._inner.get_state()
+
+    def set_state(self, state: np.ndarray) -> None:
+        self._inner.set_state(state)
+
+
+def _plain(base: str) -> str:
+    """The name of ``base`` behind :class:`_Plain` (registered on first use)."""
+    name = f"test_plain_{base}"
+    register_controller(name, lambda params, dt_s, n_envs, **kw: _Plain(
+        baselines.make_controller(base, params, dt_s, n_envs, **kw)))
+    return name
+
+
 def _rollout(base: str, loop: bool, steps: int = 300, seeds: tuple[int, ...] = (7,),
              n_envs: int = 1, **kwargs: object) -> np.ndarray:
-    """Output rows of ``steps`` random-action steps per seed; ``loop=False`` switches the
-    compiled loop off before the first reset (the plain plant-rate path)."""
+    """Output rows of ``steps`` random-action steps per seed; ``loop=False``: the same
+    controller without its loop (the plain plant-rate path)."""
+    name = base if loop else _plain(base)
     if n_envs == 1:
-        env = gym.make("FireTruckAttitude-v0", base_controller=base, **kwargs)
-        shape = env.action_space.shape
+        env = gym.make("FireTruckAttitude-v0", base_controller=name, **kwargs)
     else:
         env = gym.make_vec("FireTruckAttitude-v0", num_envs=n_envs,
-                           vectorization_mode="vector_entry_point", base_controller=base,
+                           vectorization_mode="vector_entry_point", base_controller=name,
                            **kwargs)
-        shape = env.action_space.shape
+    shape = env.action_space.shape
     sim = env.unwrapped.sim
-    assert sim.linear_loop
-    sim.linear_loop = loop
-    if not loop and sim.unilateral:
-        sim.one = None  # the single env's own plant-rate path has no tyre contact
+    assert sim.linear_loop == loop
     rng = np.random.default_rng(1)
     rows = []
     for seed in seeds:
@@ -115,6 +146,39 @@ def test_large_batches_loop_over_the_wide_map_in_blocks_over_threads() -> None:
     lqr = gym.make_vec("FireTruckAttitude-v0", num_envs=n,
                        vectorization_mode="vector_entry_point", base_controller="lqr")
     assert lqr.unwrapped.sim.lean and not lqr.unwrapped.sim.linear_loop
+
+
+def test_a_subclass_with_its_own_law_takes_the_plain_path() -> None:
+    """A controller that overrides ``compute`` below the class that defines the loop must not
+    run the parent's loop (its law would be lost)."""
+
+    class Push(PassiveController):
+        def compute(self, meas: np.ndarray) -> np.ndarray:
+            return np.full((self.n_envs, 6), 5000.0)
+
+    register_controller("test_push", lambda params, dt_s, n_envs, **kw: Push(params, dt_s,
+                                                                              n_envs))
+    env = gym.make("FireTruckAttitude-v0", base_controller="test_push")
+    env.reset(seed=0)
+    *_, info = env.step(np.zeros(6, np.float32))
+    assert not env.unwrapped.sim.linear_loop
+    np.testing.assert_array_equal(info["base_force_n"], 5000.0)
+
+
+def test_forces_beyond_the_bound_from_the_loop_raise() -> None:
+    """Contract 2's check (finite, |U| <= 1e30 N) holds inside the loop: an observer state
+    that makes the law's forces ~1e40 N from the first call on raises."""
+    from truck_env.core.checks import NonFiniteError
+
+    env = gym.make("FireTruckAttitude-v0", base_controller="madrc")
+    env.reset(seed=0)
+    env.step(np.zeros(6, np.float32))
+    ctrl = env.unwrapped.sim.controller
+    state = ctrl.get_state()
+    state[0, :] = 1e40  # forces beyond 1e30 N from the first call on
+    ctrl.set_state(state)
+    with pytest.raises(NonFiniteError):
+        env.step(np.zeros(6, np.float32))
 
 
 def test_a_non_finite_force_from_the_loop_raises() -> None:

@@ -17,9 +17,9 @@ of the vector env — its construction, resets and steps — runs on ``blas_thre
 whatever ``OPENBLAS_NUM_THREADS`` says, so its results do not depend on the machine's thread
 setting (``tests/test_blas_threads.py`` compares 1 and 2 threads bit for bit). The single env
 does not limit BLAS (a limiter per step would cost ~1 µs of its ~30 µs); its products are
-below OpenBLAS's threading thresholds except the folded closed loop's (~64 × 270) and the
-per-chunk refill, so its results may differ with the thread count at rounding level (the same
-test bounds that by one float32 ulp of the observation).
+below OpenBLAS's threading thresholds except the per-chunk refill's, so its results may
+differ with the thread count at rounding level (the same test bounds that by one float32 ulp
+of the observation).
 """
 
 from __future__ import annotations

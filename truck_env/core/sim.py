@@ -68,7 +68,7 @@ from .sensor_chain import SensorChain
 from .sim_fill import fill_many, preview, signals
 from .sim_info import info_batch, info_row
 from .sim_one import OneTruck
-from .sim_plant import loop_rows, substeps
+from .sim_plant import loop_rows, loops_its_own_law, substeps
 from .sim_reset import reset_trucks
 from .spec import EpisodeSpec
 from .steps import (
@@ -133,11 +133,11 @@ class TruckSim:
         self.per_truck = False
         # a controller that runs whole control steps in its compiled loop (Contract 2) takes
         # them with the wide map at every N: measured faster than the narrow map's numpy path
-        loop = (hasattr(controller, "run_linear_loop") and sensors.ideal and not max_delay_steps
+        loop = (loops_its_own_law(controller) and sensors.ideal and not max_delay_steps
                 and not (self.lagged or self.road_linear)
                 and not getattr(controller, "preview_distances_m", ()))
         self.lean = self.n >= LEAN_MIN_ENVS and not loop if lean is None else bool(lean)
-        self.linear_loop = loop and not self.lean
+        self._linear_loop = loop and not self.lean  # fixed here: lean, one, prefold follow
         self.completer = LeanCompleter(self.lay_c, self.spec,
                                        np.asarray(params.vehicle.tyre_stiffness_n_per_m))
         self._col_now = N_JET + N_WHEELS * self.n_road  # ext column of [sig(k) | 1]
@@ -194,7 +194,7 @@ class TruckSim:
         # the single env's fast path (truck_env.core.sim_one): N = 1 with the wide product
         # (unilateral tyres only through a controller's loop, which handles the contact)
         fast = self.sensors is None and not self._ctrl_preview.size and \
-            (not self.unilateral or self.linear_loop)
+            (not self.unilateral or self._linear_loop)
         self._loop_rows = loop_rows(self)
         self.one = OneTruck(self) if single and self.n == 1 and not self.lean and fast else None
         self._last_terms: list[float] = [0.0] * (len(REWARD_TERMS) + 1)
@@ -378,6 +378,12 @@ class TruckSim:
     @property
     def base(self) -> np.ndarray:
         return self.out[:, self._sl_base]
+
+    @property
+    def linear_loop(self) -> bool:
+        """Whether the controller's compiled loop takes the control steps (Contract 2's
+        ``run_linear_loop``); decided at construction, with the map width and fast paths."""
+        return self._linear_loop
 
     @property
     def k(self) -> np.ndarray:

@@ -159,7 +159,6 @@ def step_one(sim: TruckSim, action: Any, n_clip: int) -> list[float]:
     if n_clip:
         action = np.clip(action, -1.0, 1.0)
     sim.n_clipped[0] = n_clip
-    v = None
     if sim.controller is None:
         inp = one.inp
         inp[:one.s] = sim.out[0, :one.s]
@@ -174,9 +173,8 @@ def step_one(sim: TruckSim, action: Any, n_clip: int) -> list[float]:
                             sim.ext_buf[p])[0]
         else:
             out = substeps_one(sim, a)
-    if v is None:
-        sim.out = out[None]
-        v = out.tolist()
+    sim.out = out[None]
+    v = out.tolist()
     out2 = sim.out
     # the single env's terms live in sim._last_terms (a list: a numpy row costs ~1 µs here);
     # sim.terms is the batched path's and is written at resets only

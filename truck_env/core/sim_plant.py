@@ -97,6 +97,7 @@ def substeps(sim: TruckSim, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
         contact_outputs(sim, out, true_road, road)
     return out
 
+
 def loop_step(sim: TruckSim, residual: np.ndarray, ext: np.ndarray) -> np.ndarray:
     """A control step with the wide plant map wholly in the controller's ``run_linear_loop``
     (Contract 2), the output row included: (N, n_out). The single env's hot path with an
@@ -111,8 +112,8 @@ def loop_step(sim: TruckSim, residual: np.ndarray, ext: np.ndarray) -> np.ndarra
     base = sim.controller.run_linear_loop(
         w_plant, sim._loop_rows, sim.out[:, sim._sl_meas], sim.out[:, :sim.s], residual,
         ext[:, :N_JET], road, sim.n_sub, sim.lim, ext[:, -1 - N_SIG:], out, reach, fed)
-    # NaN and ±inf make the sum of squares non-finite (the last call's; an earlier one's
-    # reach the state, which the caller's margin check catches)
+    # NaN and ±inf make the sum of squares non-finite: the last call's forces, or an earlier
+    # call's that were not finite or beyond the bound (the loop keeps those)
     if not np.vdot(base, base) <= MAX_FORCE_SQ:
         raise non_finite_forces(base, f"at env step {sim.t}")
     if sim.unilateral:
@@ -122,6 +123,18 @@ def loop_step(sim: TruckSim, residual: np.ndarray, ext: np.ndarray) -> np.ndarra
 
 _NO_REACH = np.zeros((0, N_WHEELS))
 """run_linear_loop's ``reach`` and ``fed`` for bilateral tyres (numba takes no None)."""
+
+
+def loops_its_own_law(controller: object) -> bool:
+    """Whether ``controller`` offers ``run_linear_loop`` (Contract 2) for its own law: a
+    subclass that overrides ``compute`` below the class that defines the loop does not (the
+    loop would run the parent's law)."""
+    mro = type(controller).__mro__
+    owner = next((c for c in mro if "run_linear_loop" in c.__dict__), None)
+    if owner is None:
+        return False
+    law = next((c for c in mro if "compute" in c.__dict__), owner)
+    return mro.index(law) >= mro.index(owner)
 
 
 def loop_rows(sim: TruckSim) -> np.ndarray:
