@@ -253,7 +253,9 @@ class TruckSim:
     def _make_per_truck(self) -> None:
         """Mass randomisation: from now on every truck has its own matrices."""
         if not self.per_truck:
-            self._w_ctrl = np.repeat(self._w_ctrl[None], self.n, axis=0)
+            # the control map only without a base controller (the only path that reads it)
+            if self.controller is None:
+                self._w_ctrl = np.repeat(self._w_ctrl[None], self.n, axis=0)
             self._w_plant = np.repeat(self._w_plant[None], self.n, axis=0)
             self.per_truck = True
 

@@ -110,7 +110,9 @@ def _first_outputs(sim: TruckSim, idx: np.ndarray, specs: list[EpisodeSpec],
             maps = sim.nominal if not mine else sim._build(
                 [specs[j].sprung_mass_scale for j in group], [lags[j] for j in group])
             if sim.per_truck:
-                sim._w_ctrl[idx[group]], sim._w_plant[idx[group]] = sim._narrow(maps)
+                w_ctrl, sim._w_plant[idx[group]] = sim._narrow(maps)
+                if sim.controller is None:  # read only on that path (TruckSim._make_per_truck)
+                    sim._w_ctrl[idx[group]] = w_ctrl
                 sim.static_tyre[idx[group]] = sim._static(maps)
             rows[group, :sim.s] = maps.initial_state(road0[group], jet[group])
             # one product per truck, as in a reset of that truck alone
