@@ -54,7 +54,7 @@ from truck_env.physics.plant import body_inertias, hinge_kinematics
 from truck_env.physics.sensors import I_ACTUATOR, I_ATTITUDE, I_JET_FORCE, I_POSE, I_RATES
 from truck_env.physics.spray import BoomPose, jet_acceleration_gain
 
-from .adrc_floats import float_constants, float_step
+from .adrc_floats import N_FLOAT_CONSTANTS, float_constants, float_step
 from .base import Controller, PoseCache, matmul_rows
 from .fal import fal
 from .gains import LinearADRCGains, NonlinearADRCGains
@@ -239,6 +239,9 @@ class ADRCController(Controller):
             self._kernel_consts = np.concatenate(
                 [np.asarray(p, dtype=float) for p in float_constants(self.B, self.T, ch,
                                                                       self.dt_s)])
+            if self._kernel_consts.size != N_FLOAT_CONSTANTS:  # the layout the loop indexes
+                raise ValueError(f"{self.name}: {self._kernel_consts.size} float constants, "
+                                 f"the compiled loop reads {N_FLOAT_CONSTANTS}")
             # its state, start flags, jet terms and forces, reused by every call
             self._loop_work = (np.zeros((n, 9)), np.zeros(n, dtype=bool), np.zeros((n, 3)),
                                np.zeros((n, 6)))

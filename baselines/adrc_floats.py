@@ -19,6 +19,12 @@ import numpy as np
 
 from truck_env.physics.sensors import I_ACTUATOR, I_ATTITUDE, I_RATES
 
+N_PAIR_TERMS = 18
+"""Constants of a 3×6 matrix as wheel-pair sums and differences (B first, T last)."""
+N_CHANNEL_TERMS = 15
+"""Constants per channel (h, β1, β2, h·β3, −β1', −β2', and the three fal's p, δ, δ^p)."""
+N_FLOAT_CONSTANTS = 2 * N_PAIR_TERMS + 3 * N_CHANNEL_TERMS
+"""All of :func:`float_constants`, flattened (the compiled loop's ``c``, 81)."""
 _PACK6 = struct.Struct("6d").pack_into
 """Writes 6 floats into the (1, 6) output buffer in one call."""
 _U0, _U1 = I_ACTUATOR.start, I_ACTUATOR.stop

@@ -18,6 +18,7 @@ from truck_env.physics.params import N_WHEELS, TruckParams
 from truck_env.physics.sensors import I_ACTUATOR, N_MEAS
 from truck_env.physics.validation import check_int, check_real
 
+from .adrc_floats import N_FLOAT_CONSTANTS
 from .loop_kernel import PARALLEL_FROM, run_loop, run_loop_parallel
 
 
@@ -115,7 +116,7 @@ class PassiveController(Controller):
         return base
 
 
-_NO_CONSTANTS = np.zeros(81)
+_NO_CONSTANTS = np.zeros(N_FLOAT_CONSTANTS)
 """The law's constants run_loop takes (unused without a law)."""
 
 

@@ -21,8 +21,15 @@ import numba
 import numpy as np
 
 from truck_env.core.checks import MAX_FORCE_SQ
+from truck_env.physics.plant import N_BODY
 from truck_env.physics.sensors import I_ATTITUDE, I_RATES
 
+from .adrc_floats import N_CHANNEL_TERMS, N_PAIR_TERMS
+
+_CH0 = N_PAIR_TERMS
+"""Offset of the heave channel's constants in ``c`` (B's pair terms come first)."""
+_T0 = N_PAIR_TERMS + 3 * N_CHANNEL_TERMS
+"""Offset of T's pair terms in ``c``."""
 _ATT = I_ATTITUDE.start
 _RATE = I_RATES.start
 
@@ -31,8 +38,8 @@ _RATE = I_RATES.start
 def _law(c: np.ndarray, z: np.ndarray, y: np.ndarray, u: np.ndarray, d: np.ndarray,
          start: bool, rates: np.ndarray, s: np.ndarray, out: np.ndarray) -> None:
     """One call (float_step): state ``z`` (9: z1, z2, z3 of heave, pitch, roll) in place,
-    forces [N] into ``out``; ``c`` the 81 constants of float_constants flattened, ``y`` the
-    attitude [m, rad], ``u`` the applied forces [N], ``d`` the jet terms F_l·H (3), ``s``
+    forces [N] into ``out``; ``c`` float_constants flattened (adrc_floats.N_FLOAT_CONSTANTS),
+    ``y`` the attitude [m, rad], ``u`` the applied forces [N], ``d`` the jet terms F_l·H (3), ``s``
     scratch for the virtual control (3)."""
     p0, p1, p2 = u[0] + u[1], u[2] + u[3], u[4] + u[5]
     q0, q1, q2 = u[0] - u[1], u[2] - u[3], u[4] - u[5]
@@ -42,7 +49,7 @@ def _law(c: np.ndarray, z: np.ndarray, y: np.ndarray, u: np.ndarray, d: np.ndarr
               + c[b + 5] * q2)
         if start:  # observer_start: z1 = y, z2 = rate, z3 + d = −S_applied
             z[3 * ch], z[3 * ch + 1], z[3 * ch + 2] = y[ch], rates[ch], -(sa + d[ch])
-        k = 18 + 15 * ch
+        k = _CH0 + N_CHANNEL_TERMS * ch
         h, b1, b2, hb3, nkp, nkd = c[k], c[k + 1], c[k + 2], c[k + 3], c[k + 4], c[k + 5]
         p, dlt, slope = c[k + 6], c[k + 7], c[k + 8]
         pa, da, sla, pb, db, slb = (c[k + 9], c[k + 10], c[k + 11], c[k + 12], c[k + 13],
@@ -61,7 +68,7 @@ def _law(c: np.ndarray, z: np.ndarray, y: np.ndarray, u: np.ndarray, d: np.ndarr
         s[ch] = nkp * f1 + nkd * f2 - (z3 + d[ch])
         z[3 * ch], z[3 * ch + 1], z[3 * ch + 2] = z1, z2, z3
     for k in range(3):  # U = T·S per wheel pair
-        t = 63 + 6 * k
+        t = _T0 + 6 * k
         pp = c[t] * s[0] + c[t + 1] * s[1] + c[t + 2] * s[2]
         qq = c[t + 3] * s[0] + c[t + 4] * s[1] + c[t + 5] * s[2]
         out[2 * k] = pp + qq
@@ -158,7 +165,7 @@ def _run_range(i0: int, i1: int, c: np.ndarray, z: np.ndarray, start: np.ndarray
                 # nothing (physics.tyre_contact.effective_road_m), from the wheel x[3 + a]
                 v = road[i, 6 * j + a]
                 if unilateral:
-                    v = max(v, xs[3 + a] - reach[i, a])
+                    v = max(v, xs[N_BODY + a] - reach[i, a])
                 zr[a] = v
             if j == n_sub - 1:
                 break

@@ -76,7 +76,7 @@ from .steps import (
     chunk_steps_for,
     plant_steps_per_control,
 )
-from .termination import TERMINATIONS, TerminationLimits
+from .termination import TERMINATIONS, TerminationLimits, codes_from_margins
 
 __all__ = ["TruckSim"]
 
@@ -307,7 +307,7 @@ class TruckSim:
                 out = self.completer.complete(out, applied, ext[:, -1 - N_SIG:-1],
                                               self._road_last(ext), None, self.static_tyre)
         else:
-            out = self._substeps(a, ext)
+            out = substeps(self, a, ext)
         self.out = out
         feat = out[:, self._sl_feat]
         np.matmul(feat * feat, self.agg, out=self.terms)
@@ -333,10 +333,6 @@ class TruckSim:
         w = (self.n_sub - 1) / self.n_sub
         return (1.0 - w) * ext[:, self._sl_road0_ext] + w * ext[:, self._sl_road_ext]
 
-    def _substeps(self, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
-        """The plant-rate path (:func:`truck_env.core.sim_plant.substeps`)."""
-        return substeps(self, a, ext)
-
     def _apply(self, inp: np.ndarray, w: np.ndarray) -> np.ndarray:
         if w.ndim == 2:
             return inp @ w
@@ -348,16 +344,7 @@ class TruckSim:
         finite = np.isfinite(margin).all(axis=1)
         if not finite.all():
             raise non_finite_state(np.flatnonzero(~finite), f"at env step {self.t}")
-        w = N_WHEELS
-        stop = (margin[:, :2 * w] > 0.0).any(axis=1)
-        lift = (margin[:, 2 * w:3 * w] > 0.0).any(axis=1)
-        roll = ((margin[:, 3 * w:3 * w + 2] > 0.0).any(axis=1)
-                | (margin[:, 3 * w + 2:] >= 0.0).any(axis=1))
-        code = self.code
-        code[:] = 0
-        for c, hit in enumerate((stop, lift, roll), start=1):
-            if self._enabled[c - 1]:
-                code[hit] = c  # later = more severe: the most severe cause is reported
+        codes_from_margins(margin, self._enabled, self.code)
 
     # ------------------------------------------------------------------------------ status
 

@@ -220,12 +220,12 @@ def _summed_plant_map(sim: TruckSim) -> np.ndarray:
 
 
 def substeps_one(sim: TruckSim, a: np.ndarray) -> np.ndarray:
-    """``TruckSim._substeps`` at N = 1: the n plant steps of a control step with the base
-    controller called at each, 1-D arrays, the saturation checked in plain Python and the sum
-    base + residual left to the product while no force saturates (the residual's and the
-    exogenous inputs' parts precomputed: :meth:`OneTruck.prefold`; the intermediate steps
-    multiply only by the [x⁺ | meas] columns, which is all the controller reads). Returns
-    the output row."""
+    """:func:`truck_env.core.sim_plant.substeps` at N = 1: the n plant steps of a control step
+    with the base controller called at each, 1-D arrays, the saturation checked in plain
+    Python and the sum base + residual left to the product while no force saturates (the
+    residual's and the exogenous inputs' parts precomputed: :meth:`OneTruck.prefold`; the
+    intermediate steps multiply only by the [x⁺ | meas] columns, which is all the controller
+    reads). Returns the output row."""
     one = sim.one
     s, lim, n = sim.s, sim.lim, sim.n_sub
     residual = (sim.actuator.residual_scale * lim) * a

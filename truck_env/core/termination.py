@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
+from ..physics.params import N_WHEELS
 from ..physics.validation import _set_range
 
 TERMINATIONS = ("", "bump_stop", "wheel_lift", "rollover")
@@ -51,3 +54,18 @@ class TerminationLimits:
         object.__setattr__(self, "enabled", enabled)
         if self.stroke_limit_m is not None:
             _set_range(self, "stroke_limit_m", 1e-3, 10.0)
+
+
+def codes_from_margins(margin: np.ndarray, enabled: np.ndarray, code: np.ndarray) -> None:
+    """Termination codes into ``code`` (N,) from finite limit margins (N, 22) of
+    :mod:`truck_env.core.fused` (< 0 inside the limits): 1 bump stop, 2 wheel lift,
+    3 rollover (roll angle or load transfer), 0 none; only causes with ``enabled[c − 1]``."""
+    w = N_WHEELS
+    stop = (margin[:, :2 * w] > 0.0).any(axis=1)
+    lift = (margin[:, 2 * w:3 * w] > 0.0).any(axis=1)
+    roll = ((margin[:, 3 * w:3 * w + 2] > 0.0).any(axis=1)
+            | (margin[:, 3 * w + 2:] >= 0.0).any(axis=1))
+    code[:] = 0
+    for c, hit in enumerate((stop, lift, roll), start=1):
+        if enabled[c - 1]:
+            code[hit] = c  # later = more severe: the most severe cause is reported
