@@ -58,7 +58,7 @@ from .adrc_floats import N_FLOAT_CONSTANTS, float_constants, float_step
 from .base import Controller, PoseCache, matmul_rows
 from .fal import fal
 from .gains import LinearADRCGains, NonlinearADRCGains
-from .loop_kernel import PARALLEL_FROM, run_loop, run_loop_parallel
+from .loop_kernel import run_step
 
 DESIGN_MODELS = ("plant", "conventional")
 
@@ -261,8 +261,7 @@ class ADRCController(Controller):
                 np.multiply(self._h_batch(meas[:, I_POSE]).T, meas[:, I_JET_FORCE, None],
                             out=d)
         self._start_pending = False
-        kernel = run_loop_parallel if n >= PARALLEL_FROM else run_loop
-        kernel(self._kernel_consts, z, start, d, x, meas, residual, w, road, plant_map, rows,
+        run_step(self._kernel_consts, z, start, d, x, meas, residual, w, road, plant_map, rows,
                n_sub, float(limit_n), I_ACTUATOR.start, tail, base, out, True, reach, fed)
         if self._fast:
             self._zf = z[0].tolist()

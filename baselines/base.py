@@ -19,7 +19,7 @@ from truck_env.physics.sensors import I_ACTUATOR, N_MEAS
 from truck_env.physics.validation import check_int, check_real
 
 from .adrc_floats import N_FLOAT_CONSTANTS
-from .loop_kernel import PARALLEL_FROM, run_loop, run_loop_parallel
+from .loop_kernel import run_step
 
 
 def check_common(params: TruckParams, dt_s: float, n_envs: int) -> None:
@@ -109,8 +109,7 @@ class PassiveController(Controller):
         ``run_linear_loop``, :func:`baselines.loop_kernel.run_loop`); returns the forces."""
         n = self.n_envs
         base = np.zeros((n, N_WHEELS))
-        kernel = run_loop_parallel if n >= PARALLEL_FROM else run_loop
-        kernel(_NO_CONSTANTS, np.zeros((n, 9)), np.zeros(n, dtype=bool), np.zeros((n, 3)), x,
+        run_step(_NO_CONSTANTS, np.zeros((n, 9)), np.zeros(n, dtype=bool), np.zeros((n, 3)), x,
                meas, residual, w, road, plant_map, rows, n_sub, float(limit_n),
                I_ACTUATOR.start, tail, base, out, False, reach, fed)
         return base

@@ -11,8 +11,11 @@ import pytest
 import baselines
 import truck_env  # noqa: F401  (registers the env)
 from baselines.base import PassiveController
+from baselines.loop_blocks import TASK
+from baselines.loop_kernel import BLOCKS_FROM
 from truck_env.controllers import register_controller
 from truck_env.core.fused import Layout
+from truck_env.core.lean import LEAN_MIN_ENVS
 from truck_env.physics.plant import N_STATE
 
 LOOPED = ("passive", "adrc", "madrc", "conventional", "ladrc", "lmadrc")
@@ -134,18 +137,27 @@ def test_controllers_without_a_loop_take_the_plain_path() -> None:
     assert not env.unwrapped.sim.linear_loop
 
 
-def test_large_batches_loop_over_the_wide_map_in_blocks_over_threads() -> None:
-    """From 2 blocks of trucks on (loop_kernel.BLOCK) the loop runs over numba's threads; a
-    controller with a loop keeps the wide map at every N, one without takes the narrow one."""
-    from baselines.loop_kernel import BLOCK
-
-    n = 2 * BLOCK + 3  # two full blocks and a part
+@pytest.mark.parametrize("n", [40, 2 * TASK + 3])
+def test_batches_loop_in_blocks_with_the_map_of_their_size(n: int) -> None:
+    """From BLOCKS_FROM trucks on a shared map runs in blocks (loop_blocks), from
+    PARALLEL_FROM on over numba's threads (2 tasks and a part here); from LEAN_MIN_ENVS on
+    with the narrow map, completed as on the plain path. The plain path is the reference."""
+    sim = gym.make_vec("FireTruckAttitude-v0", num_envs=n, base_controller="madrc",
+                       vectorization_mode="vector_entry_point").unwrapped.sim
+    assert sim.linear_loop and sim.lean == (n >= LEAN_MIN_ENVS) and n >= BLOCKS_FROM
     looped = _rollout("madrc", True, steps=30, n_envs=n)
     plain = _rollout("madrc", False, steps=30, n_envs=n)
     assert _rel(looped, plain) < 1e-9
-    lqr = gym.make_vec("FireTruckAttitude-v0", num_envs=n,
-                       vectorization_mode="vector_entry_point", base_controller="lqr")
-    assert lqr.unwrapped.sim.lean and not lqr.unwrapped.sim.linear_loop
+
+
+def test_randomised_trucks_loop_each_over_its_own_narrow_map() -> None:
+    """Per-truck maps (mass randomisation) take the per-truck loop, with the narrow map from
+    LEAN_MIN_ENVS trucks on."""
+    n = LEAN_MIN_ENVS + 2
+    kw = {"n_envs": n, "randomization": {}}
+    looped = _rollout("madrc", True, steps=30, **kw)
+    plain = _rollout("madrc", False, steps=30, **kw)
+    assert _rel(looped, plain) < 1e-9
 
 
 def test_a_subclass_with_its_own_law_takes_the_plain_path() -> None:

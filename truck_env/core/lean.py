@@ -1,22 +1,27 @@
-"""The core's large-N evaluation: a narrow product, the derived outputs by array operations.
+"""The core's large-N evaluation: a narrow product, the derived outputs in one compiled pass.
 
 At small N the per-call overhead dominates and one wide fused product
 (:mod:`truck_env.core.fused`) that also yields the tyre loads, reward features and limit margins is
 fastest. At large N the arithmetic dominates: most of those columns are copies or simple
 affine functions of others, so the core multiplies only by the ``[x⁺ | linear measurement]``
 columns of the same map and fills in the rest here with the same formulas (equal to the wide
-product up to floating-point rounding; a test checks it).
+product up to floating-point rounding; a test checks it), one compiled loop over the trucks
+(numba: the numpy version's ~25 passes over strided columns cost ~1.5–2.2 ms at N = 4096, the
+loop ~0.3 ms).
 """
 
 from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from ..physics.params import N_WHEELS
 from ..physics.sensors import I_ROLL, I_STROKE, N_LINEAR
 from .fused import Layout, OutputSpec
+
+_STROKE0 = I_STROKE.start
 
 LEAN_MIN_ENVS = 128
 """From this many trucks on the core uses the narrow product (measured crossover, 2 cores)."""
@@ -36,43 +41,77 @@ class LeanCompleter:
             np.full(N_WHEELS, 1.0 / spec.force_limit_n),
             np.full(N_WHEELS, 1.0 / spec.stroke_limit_m)])
         self.width = lay.s + N_LINEAR
+        lim = spec.limits
+        self.consts = np.array([spec.stop_limit_m, math.radians(lim.max_roll_deg),
+                                lim.min_tyre_force_n, lim.max_load_transfer_ratio])
+        self.cols = np.array([self.width, lay.meas.start, lay.tyre.start, lay.road_last.start,
+                              lay.base.start, lay.feat.start, lay.margin.start],
+                             dtype=np.int64)
 
     def complete(self, lean: np.ndarray, applied: np.ndarray, sig: np.ndarray,
                  road_last: np.ndarray, base: np.ndarray | None,
                  static_tyre: np.ndarray) -> np.ndarray:
         """(N, n_out) outputs; ``applied`` the applied forces [N], ``sig`` the pass-through
-        signals, ``static_tyre`` (N, 6) or (6,) static tyre loads [N]."""
-        lay, spec = self.lay, self.spec
-        n = lean.shape[0]
-        out = np.empty((n, lay.n_out))
-        out[:, :self.width] = lean
-        out[:, self.width:self.width + N_WHEELS] = applied
-        out[:, self.width + N_WHEELS:lay.meas.stop] = sig
-        tyre = out[:, lay.tyre]
-        np.subtract(lean[:, 3:3 + N_WHEELS], road_last, out=tyre)  # z_w − z_r
-        tyre *= -self.kt
-        tyre += static_tyre
-        out[:, lay.road_last] = road_last
-        out[:, lay.base] = 0.0 if base is None else base
-        meas = out[:, lay.meas]
-        stroke = meas[:, I_STROKE]
-        feat = out[:, lay.feat]
-        feat[:, :3] = meas[:, :3]
-        feat[:, 3:3 + N_WHEELS] = applied
-        feat[:, 3 + N_WHEELS:] = stroke
-        feat *= self.feat_scale
-        lim = spec.limits
-        stop, roll_max = spec.stop_limit_m, math.radians(lim.max_roll_deg)
-        mg = out[:, lay.margin]
-        w = N_WHEELS
-        np.subtract(stroke, stop, out=mg[:, :w])
-        np.subtract(-stop, stroke, out=mg[:, w:2 * w])
-        np.subtract(lim.min_tyre_force_n, tyre, out=mg[:, 2 * w:3 * w])
-        roll = meas[:, I_ROLL]
-        mg[:, 3 * w] = roll - roll_max
-        mg[:, 3 * w + 1] = -roll - roll_max
-        left, right = tyre[:, 0::2].sum(axis=1), tyre[:, 1::2].sum(axis=1)
-        total = lim.max_load_transfer_ratio * (left + right)
-        mg[:, 3 * w + 2] = (left - right) - total
-        mg[:, 3 * w + 3] = (right - left) - total
+        signals, ``static_tyre`` (N, 6) or (6,) static tyre loads [N]; one compiled pass over
+        the trucks (:func:`_complete`)."""
+        out = np.empty((lean.shape[0], self.lay.n_out))
+        _complete(lean, applied, sig, road_last, _NO_BASE if base is None else base,
+                  np.atleast_2d(static_tyre), self.kt, self.feat_scale, self.consts,
+                  self.cols, out)
         return out
+
+
+_NO_BASE = np.zeros((0, N_WHEELS))
+"""``base`` of :func:`_complete` without a base controller (numba takes no None)."""
+
+
+@numba.njit(cache=True)
+def _complete(lean: np.ndarray, applied: np.ndarray, sig: np.ndarray, road_last: np.ndarray,
+              base: np.ndarray, static_tyre: np.ndarray, kt: np.ndarray,
+              feat_scale: np.ndarray, consts: np.ndarray, cols: np.ndarray,
+              out: np.ndarray) -> None:
+    """LeanCompleter.complete for every truck i: ``cols`` = [width, meas, tyre, road_last,
+    base, feat, margin] column starts in ``out``, ``consts`` = [stop [m], max roll [rad],
+    min tyre force [N], max load transfer ratio]; ``base`` (0, 6) for zero, ``static_tyre``
+    (1, 6) shared or (N, 6)."""
+    width, c_meas, c_tyre, c_road, c_base, c_feat, c_mg = (cols[0], cols[1], cols[2],
+                                                            cols[3], cols[4], cols[5], cols[6])
+    stop, roll_max, min_tyre, ratio = consts[0], consts[1], consts[2], consts[3]
+    n_sig = sig.shape[1]
+    c_stroke = c_meas + _STROKE0
+    w = N_WHEELS
+    for i in range(lean.shape[0]):
+        o = out[i]
+        for a in range(width):
+            o[a] = lean[i, a]
+        for a in range(w):
+            o[width + a] = applied[i, a]
+        for a in range(n_sig):
+            o[width + w + a] = sig[i, a]
+        k = i if static_tyre.shape[0] > 1 else 0
+        left = 0.0
+        right = 0.0
+        for a in range(w):
+            tyre = (lean[i, 3 + a] - road_last[i, a]) * -kt[a] + static_tyre[k, a]  # z_w − z_r
+            o[c_tyre + a] = tyre
+            o[c_road + a] = road_last[i, a]
+            o[c_base + a] = base[i, a] if base.shape[0] > 0 else 0.0
+            if a % 2 == 0:
+                left += tyre
+            else:
+                right += tyre
+        for a in range(3):
+            o[c_feat + a] = o[c_meas + a] * feat_scale[a]
+        for a in range(w):
+            stroke = o[c_stroke + a]
+            o[c_feat + 3 + a] = applied[i, a] * feat_scale[3 + a]
+            o[c_feat + 3 + w + a] = stroke * feat_scale[3 + w + a]
+            o[c_mg + a] = stroke - stop
+            o[c_mg + w + a] = -stop - stroke
+            o[c_mg + 2 * w + a] = min_tyre - o[c_tyre + a]
+        roll = o[c_meas + I_ROLL]
+        o[c_mg + 3 * w] = roll - roll_max
+        o[c_mg + 3 * w + 1] = -roll - roll_max
+        total = ratio * (left + right)
+        o[c_mg + 3 * w + 2] = (left - right) - total
+        o[c_mg + 3 * w + 3] = (right - left) - total

@@ -24,7 +24,8 @@ no physics of its own:
 * reward terms and termination codes from the fused outputs;
 * with a base controller, imperfect sensors or unilateral tyres, n plant-rate products per
   control step (:mod:`truck_env.core.sim_plant`), or the controller's own compiled loop over
-  them (Contract 2's ``run_linear_loop``, ``TruckSim.linear_loop``: the wide map at every N);
+  them (Contract 2's ``run_linear_loop``, ``TruckSim.linear_loop``; the narrow map from
+  LEAN_MIN_ENVS trucks on, as the plain path);
   resets in :mod:`truck_env.core.sim_reset`, refills in :mod:`truck_env.core.sim_fill`, info
   dicts in :mod:`truck_env.core.sim_info`;
 * the single env (N = 1, wide product) steps through :mod:`truck_env.core.sim_one`: the same maps
@@ -131,13 +132,12 @@ class TruckSim:
                                                                c == "wheel_lift")
                                   for c in TERMINATIONS[1:]])
         self.per_truck = False
-        # a controller that runs whole control steps in its compiled loop (Contract 2) takes
-        # them with the wide map at every N: measured faster than the narrow map's numpy path
-        loop = (loops_its_own_law(controller) and sensors.ideal and not max_delay_steps
-                and not (self.lagged or self.road_linear)
-                and not getattr(controller, "preview_distances_m", ()))
-        self.lean = self.n >= LEAN_MIN_ENVS and not loop if lean is None else bool(lean)
-        self._linear_loop = loop and not self.lean  # fixed here: lean, one, prefold follow
+        # a controller that runs whole control steps in its compiled loop (Contract 2): with
+        # the narrow map from LEAN_MIN_ENVS trucks on, as the plain path
+        self._linear_loop = (loops_its_own_law(controller) and sensors.ideal
+                             and not max_delay_steps and not (self.lagged or self.road_linear)
+                             and not getattr(controller, "preview_distances_m", ()))
+        self.lean = self.n >= LEAN_MIN_ENVS if lean is None else bool(lean)
         self.completer = LeanCompleter(self.lay_c, self.spec,
                                        np.asarray(params.vehicle.tyre_stiffness_n_per_m))
         self._col_now = N_JET + N_WHEELS * self.n_road  # ext column of [sig(k) | 1]

@@ -99,10 +99,12 @@ def substeps(sim: TruckSim, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
 
 
 def loop_step(sim: TruckSim, residual: np.ndarray, ext: np.ndarray) -> np.ndarray:
-    """A control step with the wide plant map wholly in the controller's ``run_linear_loop``
-    (Contract 2), the output row included: (N, n_out). The single env's hot path with an
-    ADRC-family base controller; with unilateral tyres the loop feeds the effective road and
-    the outputs are then rewritten from the true one (:mod:`truck_env.core.contact`)."""
+    """A control step wholly in the controller's ``run_linear_loop`` (Contract 2): (N, n_out).
+    With the wide plant map the loop yields the whole output row (the single env's hot path
+    with an ADRC-family base controller), with the narrow one (lean) [x⁺ | linear meas], which
+    the completer fills in as on the plain path; with unilateral tyres the loop feeds the
+    effective road and the outputs are then rewritten from the true one
+    (:mod:`truck_env.core.contact`)."""
     w_plant = sim._w_plant if sim._w_plant.ndim == 3 else sim._w_plant[None]
     out = np.empty((sim.n, w_plant.shape[2]))
     road = ext[:, N_JET:N_JET + N_WHEELS * sim.n_sub]
@@ -116,8 +118,14 @@ def loop_step(sim: TruckSim, residual: np.ndarray, ext: np.ndarray) -> np.ndarra
     # call's that were not finite or beyond the bound (the loop keeps those)
     if not np.vdot(base, base) <= MAX_FORCE_SQ:
         raise non_finite_forces(base, f"at env step {sim.t}")
+    true_road = road[:, -N_WHEELS:]
+    if sim.lean:  # the last plant step's applied force: its command saturated, as the loop
+        applied = np.minimum(np.maximum(base + residual, -sim.lim), sim.lim)
+        out = sim.completer.complete(out, applied, ext[:, -1 - N_SIG:-1],
+                                     fed if sim.unilateral else true_road, base,
+                                     sim.static_tyre)
     if sim.unilateral:
-        contact_outputs(sim, out, road[:, -N_WHEELS:], fed)
+        contact_outputs(sim, out, true_road, fed)
     return out
 
 
@@ -138,9 +146,11 @@ def loops_its_own_law(controller: object) -> bool:
 
 
 def loop_rows(sim: TruckSim) -> np.ndarray:
-    """First rows of u, w and the road in the wide plant map (for ``run_linear_loop``)."""
+    """First rows of u, w and the road in the plant map (for ``run_linear_loop``): the wide
+    map's, or the narrow one's [x | u | w | road] (lean: no base rows)."""
     lay = sim.lay_p
-    return np.array([lay.u.start, lay.w.start, lay.road(0).start], dtype=np.int64)
+    w0 = lay.base_in.start if sim.lean else lay.w.start
+    return np.array([lay.u.start, w0, w0 + N_JET], dtype=np.int64)
 
 
 def controller_previews(sim: TruckSim) -> np.ndarray:

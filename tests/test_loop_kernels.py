@@ -1,0 +1,105 @@
+"""The compiled loops of Contract 2's ``run_linear_loop`` unit by unit: the law against the
+Python float step it compiles, and the blocked loop against the per-truck loop (bit for bit,
+on the env's own wide and narrow plant maps)."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import truck_env  # noqa: F401  (registers the env)
+from baselines.adrc_floats import float_step
+from baselines.loop_blocks import (
+    NB,
+    TASK,
+    _law_block,
+    _start_block,
+    run_blocks,
+    run_blocks_parallel,
+)
+from baselines.loop_kernel import run_loop, run_loop_parallel
+from truck_env.physics.sensors import I_ACTUATOR, I_ATTITUDE, I_RATES, N_MEAS
+
+
+def _madrc(n_envs: int = 1) -> tuple[gym.vector.VectorEnv, np.ndarray, tuple]:
+    """A vector env with MADRC after one step, its loop's flat constants and the float
+    step's constants (of one truck's controller, which has the same gains)."""
+    env = gym.make_vec("FireTruckAttitude-v0", num_envs=n_envs, base_controller="madrc",
+                       vectorization_mode="vector_entry_point")
+    env.reset(seed=0)
+    env.step(np.zeros((n_envs, 6), np.float32))  # builds the loop's constants
+    one = gym.make("FireTruckAttitude-v0", base_controller="madrc").unwrapped.sim.controller
+    return env, env.unwrapped.sim.controller._kernel_consts, one._consts
+
+
+@pytest.mark.parametrize("scale", [1e-6, 1e-3, 1.0])
+@pytest.mark.parametrize("start", [False, True])
+def test_the_compiled_law_is_the_float_step(scale: float, start: bool) -> None:
+    """eqs 31, 33–35: inside fal's linear zones (1e-6), near their edges (1e-3) and far out
+    (1): forces and observer state agree with baselines.adrc_floats.float_step to rounding
+    (the compiled fal takes square roots where the float step takes the power)."""
+    _, c, floats = _madrc()
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        v = np.zeros(N_MEAS)
+        v[I_ATTITUDE] = y = rng.normal(0.0, scale, 3)
+        v[I_RATES] = rates = rng.normal(0.0, 10 * scale, 3)
+        v[I_ACTUATOR] = u = rng.normal(0.0, 1e4 * scale, 6)
+        z0, d = rng.normal(0.0, scale, 9), rng.normal(0.0, scale, 3)
+        want, zf = np.zeros((1, 6)), z0.tolist()
+        float_step(floats, v.tolist(), zf, *d.tolist(), start, want)
+        z = z0[:, None].copy()
+        if start:  # the loop's observer start: z1 = y, z2 = rate, then z3
+            z[0::3, 0], z[1::3, 0] = y, rates
+            _start_block(c, z, u[:, None].copy(), d[:, None].copy(), 0)
+        got = np.zeros((6, 1))
+        _law_block(1, c, z, y[:, None].copy(), u[:, None].copy(), d[:, None].copy(),
+                   np.zeros((3, 1)), got)
+        np.testing.assert_allclose(got[:, 0], want[0], rtol=1e-12, atol=1e-9 * scale)
+        np.testing.assert_allclose(z[:, 0], zf, rtol=1e-12, atol=1e-15 * scale)
+
+
+def _loop_args(n_envs: int, unilateral: bool, with_law: bool) -> list:
+    """run_loop's arguments on the env's plant map (wide below LEAN_MIN_ENVS trucks, narrow
+    from there on), after a few steps of a random-action rollout, with every 5th truck
+    starting its observer."""
+    env, c, _ = _madrc(n_envs)
+    sim = env.unwrapped.sim
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        env.step(rng.uniform(-0.5, 0.5, (n_envs, 6)).astype(np.float32))
+    ext = sim.ext_buf[sim.p]
+    n_sub = sim.n_sub
+    w_plant = sim._w_plant[None]
+    reach = (sim.static_tyre / sim._kt) if unilateral else np.zeros((0, 6))
+    start = np.zeros(n_envs, dtype=bool)
+    start[::5] = True
+    return [c, rng.normal(0.0, 1e-3, (n_envs, 9)), start, rng.normal(0.0, 1e-2, (n_envs, 3)),
+            sim.out[:, :sim.s].copy(), sim.out[:, sim._sl_meas].copy(),
+            rng.uniform(-2e4, 2e4, (n_envs, 6)), ext[:, :3].copy(),
+            ext[:, 3:3 + 6 * n_sub].copy(), w_plant, sim._loop_rows, n_sub, float(sim.lim),
+            I_ACTUATOR.start, ext[:, -7:].copy(), np.zeros((n_envs, 6)),
+            np.zeros((n_envs, w_plant.shape[2])), with_law, reach,
+            np.zeros((n_envs, 6)) if unilateral else np.zeros((0, 6))]
+
+
+@pytest.mark.parametrize("n_envs", [NB + 5, 2 * TASK + 7])
+@pytest.mark.parametrize("unilateral", [False, True])
+@pytest.mark.parametrize("with_law", [True, False])
+def test_the_blocked_loop_equals_the_per_truck_loop_bit_for_bit(n_envs: int, unilateral: bool,
+                                                                with_law: bool) -> None:
+    """The same operations in the same order: observer states, forces, output rows and the
+    fed road are identical (wide map at NB + 5 trucks, narrow at 2 tasks and a part; the
+    threaded versions too)."""
+    args = _loop_args(n_envs, unilateral, with_law)
+    results = []
+    for kernel in (run_loop, run_blocks, run_loop_parallel, run_blocks_parallel):
+        a = [x.copy() if isinstance(x, np.ndarray) else x for x in args]
+        kernel(*a)
+        results.append((a[1], a[15], a[16], a[19]))
+    ref = results[0]
+    assert np.abs(ref[2]).max() > 0.0  # output rows were written
+    for res in results[1:]:
+        for got, want in zip(res, ref, strict=True):
+            np.testing.assert_array_equal(got, want)
