@@ -58,7 +58,7 @@ from .adrc_floats import N_FLOAT_CONSTANTS, float_constants, float_step
 from .base import Controller, PoseCache, matmul_rows
 from .fal import fal
 from .gains import LinearADRCGains, NonlinearADRCGains
-from .loop_kernel import run_step
+from .loop_kernel import run_law_loop
 
 DESIGN_MODELS = ("plant", "conventional")
 
@@ -229,7 +229,7 @@ class ADRCController(Controller):
                         n_sub: int, limit_n: float, tail: np.ndarray, out: np.ndarray,
                         reach: np.ndarray, fed: np.ndarray) -> np.ndarray:
         """A whole control step, the n calls and the n plant steps, in one compiled loop
-        (:func:`baselines.loop_kernel.run_loop`, whose docstring gives the arguments):
+        (:func:`baselines.loop_kernel.run_law_loop`, whose docstring gives the arguments):
         writes each truck's output row into ``out``; returns the last call's forces [N] (the
         same array from every call, overwritten by the next)."""
         n = self.n_envs
@@ -261,8 +261,8 @@ class ADRCController(Controller):
                 np.multiply(self._h_batch(meas[:, I_POSE]).T, meas[:, I_JET_FORCE, None],
                             out=d)
         self._start_pending = False
-        run_step(self._kernel_consts, z, start, d, x, meas, residual, w, road, plant_map, rows,
-               n_sub, float(limit_n), I_ACTUATOR.start, tail, base, out, True, reach, fed)
+        run_law_loop(self._kernel_consts, z, start, d, x, meas, residual, w, road, plant_map,
+                     rows, n_sub, float(limit_n), I_ACTUATOR.start, tail, base, out, reach, fed)
         if self._fast:
             self._zf = z[0].tolist()
         else:

@@ -14,12 +14,10 @@ from typing import Any
 
 import numpy as np
 
+from truck_env.core.plant_loop import run_plant
 from truck_env.physics.params import N_WHEELS, TruckParams
 from truck_env.physics.sensors import I_ACTUATOR, N_MEAS
 from truck_env.physics.validation import check_int, check_real
-
-from .adrc_floats import N_FLOAT_CONSTANTS
-from .loop_kernel import run_step
 
 
 def check_common(params: TruckParams, dt_s: float, n_envs: int) -> None:
@@ -105,18 +103,12 @@ class PassiveController(Controller):
                         x: np.ndarray, residual: np.ndarray, w: np.ndarray, road: np.ndarray,
                         n_sub: int, limit_n: float, tail: np.ndarray, out: np.ndarray,
                         reach: np.ndarray, fed: np.ndarray) -> np.ndarray:
-        """A whole control step with zero force in one compiled loop (Contract 2's optional
-        ``run_linear_loop``, :func:`baselines.loop_kernel.run_loop`); returns the forces."""
-        n = self.n_envs
-        base = np.zeros((n, N_WHEELS))
-        run_step(_NO_CONSTANTS, np.zeros((n, 9)), np.zeros(n, dtype=bool), np.zeros((n, 3)), x,
-               meas, residual, w, road, plant_map, rows, n_sub, float(limit_n),
-               I_ACTUATOR.start, tail, base, out, False, reach, fed)
-        return base
-
-
-_NO_CONSTANTS = np.zeros(N_FLOAT_CONSTANTS)
-"""The law's constants run_loop takes (unused without a law)."""
+        """A whole control step with zero force in the core's compiled plant loop (Contract
+        2's optional ``run_linear_loop``, :func:`truck_env.core.plant_loop.run_plant`);
+        returns the forces (zero)."""
+        run_plant(x, meas, residual, w, road, plant_map, rows, n_sub, float(limit_n),
+                  I_ACTUATOR.start, tail, out, reach, fed)
+        return self._zeros
 
 
 BLAS_SERIAL_MNK = 65536 * 4

@@ -1,14 +1,11 @@
-"""A base controller in closed loop with the env's linear plant map, compiled (numba).
+"""A base controller's law in closed loop with the core's compiled plant loop (numba).
 
-Contract 2's optional ``run_linear_loop`` (docs/architecture.md): the env hands over its
-plant map of one plant step (the wide fused map of truck_env.core.fused, or from
-LEAN_MIN_ENVS trucks on the narrow one) and the control step's inputs, and the controller
-runs its n calls and the n plant steps in one compiled loop over the trucks, where the plain
-interface costs n Python calls and n matrix products; the env gets each truck's output row
-back. :func:`run_step` picks the loop: :func:`run_loop` (one truck after another) here, or
-for many trucks that share one map the blocked loop of :mod:`baselines.loop_blocks` (the
-same numbers). It serves the ADRC family (the law
-:func:`baselines.loop_blocks._law_block`) and the passive suspension (zero force).
+Contract 2's optional ``run_linear_loop`` (docs/architecture.md) for the ADRC family: the
+env hands over its plant map of one plant step and the control step's inputs, and
+:func:`run_law_loop` runs the n calls of the law and the n plant steps in one compiled loop
+over the trucks (the plant's part is the core's, truck_env.core.plant_loop: blocks of trucks,
+truck last), where the plain interface costs n Python calls and n matrix products; the env
+gets each truck's output row back.
 
 The law is :func:`baselines.adrc_floats.float_step` (eqs 31, 33–35 with fal; the same
 constants and operation order; fal's square-root exponents as :func:`baselines.fal.fal`),
@@ -21,208 +18,189 @@ reading it starts from.
 
 from __future__ import annotations
 
+import math
+
 import numba
 import numpy as np
 
 from truck_env.core.checks import MAX_FORCE_SQ
-from truck_env.physics.plant import N_BODY
-from truck_env.physics.sensors import I_ATTITUDE, I_RATES
+from truck_env.core.plant_loop import (
+    PARALLEL_FROM,
+    TASK,
+    advance,
+    block_width,
+    drive,
+    finish,
+    load,
+)
+from truck_env.physics.sensors import I_RATES
 
-from .loop_blocks import _law_block, _start_block, run_blocks, run_blocks_parallel
+from .adrc_floats import N_CHANNEL_TERMS, N_PAIR_TERMS
 
-_ATT = I_ATTITUDE.start
+_CH0 = N_PAIR_TERMS
+"""Offset of the heave channel's constants in ``c`` (B's pair terms come first)."""
+_T0 = N_PAIR_TERMS + 3 * N_CHANNEL_TERMS
+"""Offset of T's pair terms in ``c``."""
 _RATE = I_RATES.start
 
 
-@numba.njit(cache=True, inline="always")
-def _axpy(wp: np.ndarray, k: int, row: int, v: float, xn: np.ndarray, y: np.ndarray,
-          s: int) -> None:
-    """xn += v·wp[k, row, :s] and y += v·wp[k, row, s + attitude] (one input's map row;
-    indexed, not sliced: a view per row costs more than its arithmetic)."""
-    for a in range(s):
-        xn[a] += wp[k, row, a] * v
-    for a in range(3):
-        y[a, 0] += wp[k, row, s + _ATT + a] * v
+@numba.njit(cache=True, inline="always", error_model="numpy")
+def _fal(e: float, p: float, dlt: float, slope: float) -> float:
+    """fal as e·|e|^p outside the zone |e| <= dlt, e·slope inside (p = τ − 1; eq 34): for
+    τ = ½, ¾ and ¼ by square roots (e / √max(|e|, δ) for ½), as :func:`baselines.fal.fal` (the same
+    operations: ~20x cheaper than the power, and these loops then compile to vector
+    instructions), any other τ by the power as :func:`baselines.adrc_floats.float_step`."""
+    if p == 0.0:
+        return e
+    a = -e if e < 0.0 else e
+    if p == -0.5:
+        return e / math.sqrt(max(a, dlt))
+    if p == -0.25:
+        return e / math.sqrt(math.sqrt(max(a, dlt)))
+    if p == -0.75:
+        r = math.sqrt(math.sqrt(max(a, dlt)))
+        return e / (r * r * r)
+    return e * (a ** p if a > dlt else slope)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _law_block(nb: int, c: np.ndarray, z: np.ndarray, y: np.ndarray, u: np.ndarray,
+               d: np.ndarray, s: np.ndarray, out: np.ndarray) -> None:
+    """One call of the law (:func:`baselines.adrc_floats.float_step`, eqs 31, 33–35) for the
+    trucks t < nb of a block: observer state ``z`` (9: z1, z2, z3 of heave, pitch, roll) in
+    place, forces [N] into ``out`` (6); ``c`` float_constants flattened
+    (adrc_floats.N_FLOAT_CONSTANTS), ``y`` the attitude [m, rad] (3), ``u`` the applied forces
+    [N] (6), ``d`` the jet terms F_l·H (3), ``s`` scratch for the virtual control (3); arrays
+    (·, ≥ nb), truck last. The observer start is the caller's (:func:`_start_block`)."""
+    for ch in range(3):
+        b = 6 * ch
+        c0, c1, c2, c3, c4, c5 = c[b], c[b + 1], c[b + 2], c[b + 3], c[b + 4], c[b + 5]
+        k = _CH0 + N_CHANNEL_TERMS * ch
+        h, b1, b2, hb3, nkp, nkd = c[k], c[k + 1], c[k + 2], c[k + 3], c[k + 4], c[k + 5]
+        p, dlt, slope = c[k + 6], c[k + 7], c[k + 8]
+        pa, da, sla, pb, db, slb = (c[k + 9], c[k + 10], c[k + 11], c[k + 12], c[k + 13],
+                                    c[k + 14])
+        for t in range(nb):
+            p0, p1, p2 = u[0, t] + u[1, t], u[2, t] + u[3, t], u[4, t] + u[5, t]
+            q0, q1, q2 = u[0, t] - u[1, t], u[2, t] - u[3, t], u[4, t] - u[5, t]
+            sa = c0 * p0 + c1 * p1 + c2 * p2 + c3 * q0 + c4 * q1 + c5 * q2
+            dc = d[ch, t]
+            z1, z2, z3 = z[3 * ch, t], z[3 * ch + 1, t], z[3 * ch + 2, t]
+            e = z1 - y[ch, t]
+            fe = _fal(e, p, dlt, slope)
+            z1 = z1 + h * (z2 - b1 * e)
+            z2 = z2 + h * (z3 - b2 * fe + dc + sa)
+            z3 = z3 - hb3 * fe
+            f1 = _fal(z1, pa, da, sla)
+            f2 = _fal(z2, pb, db, slb)
+            s[ch, t] = nkp * f1 + nkd * f2 - (z3 + dc)
+            z[3 * ch, t], z[3 * ch + 1, t], z[3 * ch + 2, t] = z1, z2, z3
+    for k in range(3):  # U = T·S per wheel pair
+        q = _T0 + 6 * k
+        a0, a1, a2, a3, a4, a5 = c[q], c[q + 1], c[q + 2], c[q + 3], c[q + 4], c[q + 5]
+        for t in range(nb):
+            pp = a0 * s[0, t] + a1 * s[1, t] + a2 * s[2, t]
+            qq = a3 * s[0, t] + a4 * s[1, t] + a5 * s[2, t]
+            out[2 * k, t] = pp + qq
+            out[2 * k + 1, t] = pp - qq
 
 
 @numba.njit(cache=True)
-def _last_step(wp: np.ndarray, k: int, rows: np.ndarray, x: np.ndarray, u: np.ndarray,
-               base: np.ndarray, w: np.ndarray, road: np.ndarray, tail: np.ndarray,
-               out: np.ndarray) -> None:
-    """out = [x | u | base | w | road | sig | 1] @ wp[k] (the plant map's whole row; the
-    narrow map has no base and tail rows)."""
-    ru, rw, rr = rows[0], rows[1], rows[2]
-    n_out = out.shape[0]
-    for a in range(n_out):
-        out[a] = 0.0
-    for b in range(wp.shape[1]):
-        if b < ru:
-            v = x[b]
-        elif b < ru + 6:
-            v = u[b - ru]
-        elif b < rw:
-            v = base[b - ru - 6]
-        elif b < rr:
-            v = w[b - rw]
-        elif b < rr + 6:
-            v = road[b - rr]
-        else:
-            v = tail[b - rr - 6]
-        for a in range(n_out):
-            out[a] += wp[k, b, a] * v
+def _start_block(c: np.ndarray, z: np.ndarray, u: np.ndarray, d: np.ndarray, t: int) -> None:
+    """observer_start's z3 + d = −S_applied for truck t (z1, z2 are set from the reading)."""
+    p0, p1, p2 = u[0, t] + u[1, t], u[2, t] + u[3, t], u[4, t] + u[5, t]
+    q0, q1, q2 = u[0, t] - u[1, t], u[2, t] - u[3, t], u[4, t] - u[5, t]
+    for ch in range(3):
+        b = 6 * ch
+        sa = (c[b] * p0 + c[b + 1] * p1 + c[b + 2] * p2 + c[b + 3] * q0 + c[b + 4] * q1
+              + c[b + 5] * q2)
+        z[3 * ch + 2, t] = -(sa + d[ch, t])
 
 
 @numba.njit(cache=True)
-def _run_range(i0: int, i1: int, c: np.ndarray, z: np.ndarray, start: np.ndarray,
-               d: np.ndarray, x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
-               road: np.ndarray, wp: np.ndarray, rows: np.ndarray, n_sub: int, lim: float,
-               act0: int, tail: np.ndarray, base_out: np.ndarray, out: np.ndarray,
-               with_law: bool, reach: np.ndarray, fed: np.ndarray) -> None:
-    """:func:`run_loop` for trucks i0 … i1−1, with its own scratch arrays."""
+def _law_range(i0: int, i1: int, width: int, c: np.ndarray, z: np.ndarray,
+               start: np.ndarray, d: np.ndarray, x: np.ndarray, meas: np.ndarray,
+               r: np.ndarray, w: np.ndarray, road: np.ndarray, wp: np.ndarray,
+               rows: np.ndarray, n_sub: int, lim: float, act0: int, tail: np.ndarray,
+               base_out: np.ndarray, out: np.ndarray, reach: np.ndarray,
+               fed: np.ndarray) -> None:
+    """:func:`run_law_loop` for trucks i0 … i1−1, blocks of ``width``."""
     s = x.shape[1]
-    ru, rw, rr = rows[0], rows[1], rows[2]
-    unilateral = reach.shape[0] > 0
-    xs = np.empty(s)
-    xn = np.empty(s)
-    # the law's arrays as columns of one truck (loop_blocks' layout, truck last)
-    y = np.empty((3, 1))
-    u = np.empty((6, 1))
-    base = np.empty((6, 1))
-    virtual = np.empty((3, 1))
-    zi = np.empty((9, 1))
-    di = np.empty((3, 1))
-    zr = np.empty(6)
-    for i in range(i0, i1):
-        k = i if wp.shape[0] > 1 else 0
-        flagged = False  # a call's forces non-finite or beyond 1e30 N (Contract 2's check)
-        for a in range(s):
-            xs[a] = x[i, a]
-        for a in range(3):
-            y[a, 0] = meas[i, _ATT + a]
-        for a in range(6):
-            u[a, 0] = meas[i, act0 + a]
-        for a in range(9):
-            zi[a, 0] = z[i, a]
-        for a in range(3):
-            di[a, 0] = d[i, a]
-        if with_law and start[i]:  # observer_start: z1 = y, z2 = rate, z3 + d = −S_applied
-            for ch in range(3):
-                zi[3 * ch, 0] = y[ch, 0]
-                zi[3 * ch + 1, 0] = meas[i, _RATE + ch]
-            _start_block(c, zi, u, di, 0)
+    inp = np.zeros((wp.shape[1], width))
+    nxt = np.empty((s + 3, width))
+    res = np.empty((wp.shape[2], width))
+    zb, db, yb = np.empty((9, width)), np.empty((3, width)), np.empty((3, width))
+    vb, fb, rb = np.empty((3, width)), np.empty((6, width)), np.empty((6, width))
+    flagged = np.zeros(width, dtype=np.bool_)
+    u = inp[rows[0]:rows[0] + 6]  # the applied forces: the law's reading, the plant's input
+    for j0 in range(i0, i1, width):
+        nb = min(width, i1 - j0)
+        m = wp[j0] if wp.shape[0] > 1 else wp[0]
+        load(j0, nb, x, meas, r, w, tail, rows, act0, inp, rb, yb)
+        for t in range(nb):
+            i = j0 + t
+            for a in range(9):
+                zb[a, t] = z[i, a]
+            for a in range(3):
+                db[a, t] = d[i, a]
+            flagged[t] = False
+            if start[i]:  # observer_start: z1 = y, z2 = rate, then z3
+                for ch in range(3):
+                    zb[3 * ch, t] = yb[ch, t]
+                    zb[3 * ch + 1, t] = meas[i, _RATE + ch]
+                _start_block(c, zb, u, db, t)
         for j in range(n_sub):
-            if with_law:
-                _law_block(1, c, zi, y, u, di, virtual, base)
+            _law_block(nb, c, zb, yb, u, db, vb, fb)
+            for t in range(nb):
                 ss = 0.0
                 for a in range(6):
-                    ss += base[a, 0] * base[a, 0]
-                if not flagged and not ss <= MAX_FORCE_SQ:  # NaN fails the comparison
-                    flagged = True
+                    ss += fb[a, t] * fb[a, t]
+                if not flagged[t] and not ss <= MAX_FORCE_SQ:  # NaN fails it too
+                    flagged[t] = True  # Contract 2's check: the env raises on these
                     for a in range(6):
-                        base_out[i, a] = base[a, 0]
-            else:
-                base[:] = 0.0
-            for a in range(6):
-                v = base[a, 0] + r[i, a]
-                u[a, 0] = lim if v > lim else (-lim if v < -lim else v)
-                # unilateral tyres: the road at which a lifted wheel's linear tyre carries
-                # nothing (physics.tyre_contact.effective_road_m), from the wheel x[3 + a]
-                v = road[i, 6 * j + a]
-                if unilateral:
-                    v = max(v, xs[N_BODY + a] - reach[i, a])
-                zr[a] = v
-            if j == n_sub - 1:
-                break
-            # x⁺ and the attitude reading: each input times its map row (contiguous columns)
-            for a in range(s):
-                xn[a] = 0.0
-            for a in range(3):
-                y[a, 0] = 0.0
-            for b in range(s):
-                _axpy(wp, k, b, xs[b], xn, y, s)
-            for b in range(6):
-                _axpy(wp, k, ru + b, u[b, 0], xn, y, s)
-            for b in range(3):
-                _axpy(wp, k, rw + b, w[i, b], xn, y, s)
-            for b in range(6):
-                _axpy(wp, k, rr + b, zr[b], xn, y, s)
-            for a in range(s):
-                xs[a] = xn[a]
-        for a in range(9):
-            z[i, a] = zi[a, 0]
-        for a in range(6):
-            if not flagged:
-                base_out[i, a] = base[a, 0]
-            if unilateral:
-                fed[i, a] = zr[a]
-        _last_step(wp, k, rows, xs, u[:, 0], base[:, 0], w[i], zr, tail[i], out[i])
-
-
-@numba.njit(cache=True)
-def run_loop(c: np.ndarray, z: np.ndarray, start: np.ndarray, d: np.ndarray,
-             x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
-             road: np.ndarray, wp: np.ndarray, rows: np.ndarray, n_sub: int, lim: float,
-             act0: int, tail: np.ndarray, base_out: np.ndarray, out: np.ndarray,
-             with_law: bool, reach: np.ndarray, fed: np.ndarray) -> None:
-    """Every truck i one control step: n_sub controller calls and plant steps.
-
-    ``x`` (N, s) the plant state; ``meas`` (N, ·) the reading the first call reads
-    (attitude, rates, applied forces from column ``act0``); ``r`` (N, 6) the residual [N];
-    ``w`` (N, 3) the held jet input; ``road`` (N, 6·n_sub) the road at each plant step [m];
-    ``tail`` (N, 7) [sig | 1] at the step's end; ``wp`` (K, n_in, n_out) the plant map of
-    truck_env.core.fused, wide (rows [x | u | base | w | road | sig | 1], columns
-    [x⁺ | measurement | …]) or narrow (rows [x | u | w | road], columns [x⁺ | linear
-    measurement]); ``rows`` = the first rows of u, w and road; K = 1 shared or K = N per
-    truck); ``z`` (N, 9), ``start`` (N,) bool, ``d`` (N, 3) as loop_blocks._law_block (``with_law``
-    False: zero force, the passive suspension; ``c``, ``z``, ``d`` unused; a call whose forces
-    are non-finite or beyond 1e30 N leaves them in ``base_out``, for the env's check). ``reach``
-    (N, 6) the static tyre deflections δ0 [m] for unilateral tyres (each plant step fed the
-    effective road, the last one's written to ``fed`` (N, 6)), or empty (bilateral). Writes
-    each truck's output row (the map's row of the last plant step) to ``out`` and the last
-    call's forces to ``base_out``; ``z`` is updated."""
-    _run_range(0, x.shape[0], c, z, start, d, x, meas, r, w, road, wp, rows, n_sub, lim,
-               act0, tail, base_out, out, with_law, reach, fed)
-
-
-BLOCK = 256
-"""Trucks per task of :func:`run_loop_parallel`."""
-PARALLEL_FROM = 2 * BLOCK
-"""Trucks from which callers take :func:`run_loop_parallel` (below, starting the threads
-costs more than they save)."""
+                        base_out[j0 + t, a] = fb[a, t]
+            drive(j, j0, nb, fb, rb, lim, road, reach, rows, inp)
+            if j < n_sub - 1:
+                advance(m, rows, s, nb, inp, nxt, yb)
+        finish(j0, nb, m, rows, fb, inp, res, out, fed)
+        for t in range(nb):
+            for a in range(9):
+                z[j0 + t, a] = zb[a, t]
+            if not flagged[t]:
+                for a in range(6):
+                    base_out[j0 + t, a] = fb[a, t]
 
 
 @numba.njit(cache=True, parallel=True)
-def run_loop_parallel(c: np.ndarray, z: np.ndarray, start: np.ndarray, d: np.ndarray,
-                      x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
-                      road: np.ndarray, wp: np.ndarray, rows: np.ndarray, n_sub: int,
-                      lim: float, act0: int, tail: np.ndarray, base_out: np.ndarray,
-                      out: np.ndarray, with_law: bool, reach: np.ndarray,
-                      fed: np.ndarray) -> None:
-    """:func:`run_loop` with blocks of :data:`BLOCK` trucks over numba's threads."""
+def _law_parallel(width: int, c: np.ndarray, z: np.ndarray, start: np.ndarray,
+                  d: np.ndarray, x: np.ndarray, meas: np.ndarray, r: np.ndarray,
+                  w: np.ndarray, road: np.ndarray, wp: np.ndarray, rows: np.ndarray,
+                  n_sub: int, lim: float, act0: int, tail: np.ndarray, base_out: np.ndarray,
+                  out: np.ndarray, reach: np.ndarray, fed: np.ndarray) -> None:
     n = x.shape[0]
-    for kb in numba.prange((n + BLOCK - 1) // BLOCK):
-        _run_range(kb * BLOCK, min(n, (kb + 1) * BLOCK), c, z, start, d, x, meas, r, w,
-                   road, wp, rows, n_sub, lim, act0, tail, base_out, out, with_law, reach,
-                   fed)
+    for kb in numba.prange((n + TASK - 1) // TASK):
+        _law_range(kb * TASK, min(n, (kb + 1) * TASK), width, c, z, start, d, x, meas, r, w,
+                   road, wp, rows, n_sub, lim, act0, tail, base_out, out, reach, fed)
 
 
-BLOCKS_FROM = 16
-"""Trucks from which a shared map takes the blocked loop (loop_blocks; measured: at 8 trucks
-the two are about even, at 64 the blocks 3x faster)."""
+def run_law_loop(c: np.ndarray, z: np.ndarray, start: np.ndarray, d: np.ndarray,
+                 x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
+                 road: np.ndarray, wp: np.ndarray, rows: np.ndarray, n_sub: int, lim: float,
+                 act0: int, tail: np.ndarray, base_out: np.ndarray, out: np.ndarray,
+                 reach: np.ndarray, fed: np.ndarray) -> None:
+    """Every truck one control step: n_sub calls of the law and n_sub plant steps.
 
-
-def run_step(c: np.ndarray, z: np.ndarray, start: np.ndarray, d: np.ndarray, x: np.ndarray,
-             meas: np.ndarray, r: np.ndarray, w: np.ndarray, road: np.ndarray, wp: np.ndarray,
-             rows: np.ndarray, n_sub: int, lim: float, act0: int, tail: np.ndarray,
-             base_out: np.ndarray, out: np.ndarray, with_law: bool, reach: np.ndarray,
-             fed: np.ndarray) -> None:
-    """:func:`run_loop` (its arguments) by the fastest of the compiled loops for this many
-    trucks and this map: blocks for a shared map from BLOCKS_FROM trucks on, threads from
-    PARALLEL_FROM on (all give the same numbers)."""
+    The plant's arguments are those of :func:`truck_env.core.plant_loop.run_plant` (``r``
+    the residual [N]); ``c`` the law's constants (adrc_floats.N_FLOAT_CONSTANTS), ``z``
+    (N, 9) the observer states (updated), ``start`` (N,) whose observer starts from this
+    reading, ``d`` (N, 3) the jet terms F_l·H held over the step. Writes the output rows to
+    ``out`` and the last call's forces [N] to ``base_out`` (N, 6), or a call's forces that
+    were non-finite or beyond 1e30 N, for the env's check."""
     n = x.shape[0]
-    if wp.shape[0] == 1 and n >= BLOCKS_FROM:
-        kernel = run_blocks_parallel if n >= PARALLEL_FROM else run_blocks
+    width = block_width(n, wp.shape[0])
+    if n >= PARALLEL_FROM:
+        _law_parallel(width, c, z, start, d, x, meas, r, w, road, wp, rows, n_sub, lim, act0,
+                      tail, base_out, out, reach, fed)
     else:
-        kernel = run_loop_parallel if n >= PARALLEL_FROM else run_loop
-    kernel(c, z, start, d, x, meas, r, w, road, wp, rows, n_sub, lim, act0, tail, base_out,
-           out, with_law, reach, fed)
+        _law_range(0, n, width, c, z, start, d, x, meas, r, w, road, wp, rows, n_sub, lim,
+                   act0, tail, base_out, out, reach, fed)

@@ -11,11 +11,10 @@ import pytest
 import baselines
 import truck_env  # noqa: F401  (registers the env)
 from baselines.base import PassiveController
-from baselines.loop_blocks import TASK
-from baselines.loop_kernel import BLOCKS_FROM
 from truck_env.controllers import register_controller
 from truck_env.core.fused import Layout
 from truck_env.core.lean import LEAN_MIN_ENVS
+from truck_env.core.plant_loop import BLOCKS_FROM, TASK
 from truck_env.physics.plant import N_STATE
 
 LOOPED = ("passive", "adrc", "madrc", "conventional", "ladrc", "lmadrc")
@@ -52,17 +51,18 @@ def _plain(base: str) -> str:
     return name
 
 
-def _rollout(base: str, loop: bool, steps: int = 300, seeds: tuple[int, ...] = (7,),
+def _rollout(base: str | None, loop: bool, steps: int = 300, seeds: tuple[int, ...] = (7,),
              n_envs: int = 1, **kwargs: object) -> np.ndarray:
     """Output rows of ``steps`` random-action steps per seed; ``loop=False``: the same
-    controller without its loop (the plain plant-rate path)."""
+    controller without its loop (the plain plant-rate path); ``base=None``: no controller."""
     name = base if loop else _plain(base)
+    if name is not None:
+        kwargs = {**kwargs, "base_controller": name}
     if n_envs == 1:
-        env = gym.make("FireTruckAttitude-v0", base_controller=name, **kwargs)
+        env = gym.make("FireTruckAttitude-v0", **kwargs)
     else:
         env = gym.make_vec("FireTruckAttitude-v0", num_envs=n_envs,
-                           vectorization_mode="vector_entry_point", base_controller=name,
-                           **kwargs)
+                           vectorization_mode="vector_entry_point", **kwargs)
     shape = env.action_space.shape
     sim = env.unwrapped.sim
     assert sim.linear_loop == loop
@@ -132,6 +132,21 @@ def test_compiled_loop_with_unilateral_tyres_equals_the_plant_rate_path(base: st
     assert _rel(looped, plain) < 1e-9
 
 
+@pytest.mark.parametrize("n_envs", [1, 40, LEAN_MIN_ENVS + 2])
+def test_without_a_controller_unilateral_tyres_take_the_cores_plant_loop(n_envs: int) -> None:
+    """No base controller with unilateral tyres: the core's own compiled plant loop
+    (core/plant_loop.py) equals the plant-rate path, here reached through the passive
+    suspension without its loop and with the full force as residual (residual_scale 1: the
+    same forces), in the single env, in blocks and with the narrow map."""
+    kw = {"scenario": "bump_two_sides", "tyre_contact": "unilateral", "n_envs": n_envs,
+          "scenario_kwargs": {"height_m": 0.1, "speed_kmh": 20.0, "max_flow_lps": 0.0}}
+    looped = _rollout(None, True, steps=200, **kw)
+    plain = _rollout("passive", False, steps=200, residual_scale=1.0, **kw)
+    tyre = Layout(N_STATE, 10, with_now=True).tyre
+    assert (looped[:, :, tyre] == 0.0).any()  # a wheel was in the air
+    assert _rel(looped, plain) < 1e-9
+
+
 def test_controllers_without_a_loop_take_the_plain_path() -> None:
     env = gym.make("FireTruckAttitude-v0", base_controller="lqr")
     assert not env.unwrapped.sim.linear_loop
@@ -139,7 +154,7 @@ def test_controllers_without_a_loop_take_the_plain_path() -> None:
 
 @pytest.mark.parametrize("n", [40, 2 * TASK + 3])
 def test_batches_loop_in_blocks_with_the_map_of_their_size(n: int) -> None:
-    """From BLOCKS_FROM trucks on a shared map runs in blocks (loop_blocks), from
+    """From BLOCKS_FROM trucks on a shared map runs in blocks (core/plant_loop.py), from
     PARALLEL_FROM on over numba's threads (2 tasks and a part here); from LEAN_MIN_ENVS on
     with the narrow map, completed as on the plain path. The plain path is the reference."""
     sim = gym.make_vec("FireTruckAttitude-v0", num_envs=n, base_controller="madrc",

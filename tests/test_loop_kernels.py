@@ -1,6 +1,7 @@
-"""The compiled loops of Contract 2's ``run_linear_loop`` unit by unit: the law against the
-Python float step it compiles, and the blocked loop against the per-truck loop (bit for bit,
-on the env's own wide and narrow plant maps)."""
+"""The compiled loops unit by unit: the ADRC law (baselines/loop_kernel.py) against the Python
+float step it compiles, and the plant loop (truck_env/core/plant_loop.py) in blocks of WIDTH
+trucks against blocks of one truck and against its threaded version (bit for bit, on the
+env's own wide and narrow plant maps, with and without the law)."""
 
 from __future__ import annotations
 
@@ -10,15 +11,8 @@ import pytest
 
 import truck_env  # noqa: F401  (registers the env)
 from baselines.adrc_floats import float_step
-from baselines.loop_blocks import (
-    NB,
-    TASK,
-    _law_block,
-    _start_block,
-    run_blocks,
-    run_blocks_parallel,
-)
-from baselines.loop_kernel import run_loop, run_loop_parallel
+from baselines.loop_kernel import _law_block, _law_parallel, _law_range, _start_block
+from truck_env.core.plant_loop import TASK, WIDTH, _plant_parallel, _plant_range
 from truck_env.physics.sensors import I_ACTUATOR, I_ATTITUDE, I_RATES, N_MEAS
 
 
@@ -60,10 +54,10 @@ def test_the_compiled_law_is_the_float_step(scale: float, start: bool) -> None:
         np.testing.assert_allclose(z[:, 0], zf, rtol=1e-12, atol=1e-15 * scale)
 
 
-def _loop_args(n_envs: int, unilateral: bool, with_law: bool) -> list:
-    """run_loop's arguments on the env's plant map (wide below LEAN_MIN_ENVS trucks, narrow
-    from there on), after a few steps of a random-action rollout, with every 5th truck
-    starting its observer."""
+def _loop_args(n_envs: int, unilateral: bool) -> tuple[list, list]:
+    """The law loop's arguments (after ``width``) on the env's plant map (wide below
+    LEAN_MIN_ENVS trucks, narrow from there on), after a few steps of a random-action
+    rollout, with every 5th truck starting its observer; and the plant loop's."""
     env, c, _ = _madrc(n_envs)
     sim = env.unwrapped.sim
     rng = np.random.default_rng(5)
@@ -72,34 +66,47 @@ def _loop_args(n_envs: int, unilateral: bool, with_law: bool) -> list:
     ext = sim.ext_buf[sim.p]
     n_sub = sim.n_sub
     w_plant = sim._w_plant[None]
-    reach = (sim.static_tyre / sim._kt) if unilateral else np.zeros((0, 6))
+    no = np.zeros((0, 6))
     start = np.zeros(n_envs, dtype=bool)
     start[::5] = True
-    return [c, rng.normal(0.0, 1e-3, (n_envs, 9)), start, rng.normal(0.0, 1e-2, (n_envs, 3)),
-            sim.out[:, :sim.s].copy(), sim.out[:, sim._sl_meas].copy(),
-            rng.uniform(-2e4, 2e4, (n_envs, 6)), ext[:, :3].copy(),
-            ext[:, 3:3 + 6 * n_sub].copy(), w_plant, sim._loop_rows, n_sub, float(sim.lim),
-            I_ACTUATOR.start, ext[:, -7:].copy(), np.zeros((n_envs, 6)),
-            np.zeros((n_envs, w_plant.shape[2])), with_law, reach,
-            np.zeros((n_envs, 6)) if unilateral else np.zeros((0, 6))]
+    plant = [sim.out[:, :sim.s].copy(), sim.out[:, sim._sl_meas].copy(),
+             rng.uniform(-2e4, 2e4, (n_envs, 6)), ext[:, :3].copy(),
+             ext[:, 3:3 + 6 * n_sub].copy(), w_plant, sim._loop_rows, n_sub, float(sim.lim),
+             I_ACTUATOR.start, ext[:, -7:].copy()]
+    law = [c, rng.normal(0.0, 1e-3, (n_envs, 9)), start, rng.normal(0.0, 1e-2, (n_envs, 3)),
+           *plant, np.zeros((n_envs, 6))]
+    tyres = [(sim.static_tyre / sim._kt) if unilateral else no,
+             np.zeros((n_envs, 6)) if unilateral else no]
+    out = np.zeros((n_envs, w_plant.shape[2]))
+    return [*law, out, *tyres], [*plant, out, *tyres]
 
 
-@pytest.mark.parametrize("n_envs", [NB + 5, 2 * TASK + 7])
+def _copies(args: list) -> list:
+    return [x.copy() if isinstance(x, np.ndarray) else x for x in args]
+
+
+@pytest.mark.parametrize("n_envs", [WIDTH + 5, 2 * TASK + 7])
 @pytest.mark.parametrize("unilateral", [False, True])
-@pytest.mark.parametrize("with_law", [True, False])
-def test_the_blocked_loop_equals_the_per_truck_loop_bit_for_bit(n_envs: int, unilateral: bool,
-                                                                with_law: bool) -> None:
-    """The same operations in the same order: observer states, forces, output rows and the
-    fed road are identical (wide map at NB + 5 trucks, narrow at 2 tasks and a part; the
-    threaded versions too)."""
-    args = _loop_args(n_envs, unilateral, with_law)
-    results = []
-    for kernel in (run_loop, run_blocks, run_loop_parallel, run_blocks_parallel):
-        a = [x.copy() if isinstance(x, np.ndarray) else x for x in args]
-        kernel(*a)
-        results.append((a[1], a[15], a[16], a[19]))
-    ref = results[0]
-    assert np.abs(ref[2]).max() > 0.0  # output rows were written
-    for res in results[1:]:
-        for got, want in zip(res, ref, strict=True):
-            np.testing.assert_array_equal(got, want)
+def test_the_plant_loop_gives_the_same_bits_in_blocks_of_any_width(n_envs: int,
+                                                                   unilateral: bool) -> None:
+    """The same operations in the same order whatever the block: observer states, forces,
+    output rows and the fed road are identical in blocks of WIDTH trucks, of one truck and
+    over threads, with the law and without (wide map at WIDTH + 5 trucks, narrow at 2 tasks
+    and a part)."""
+    law, plant = _loop_args(n_envs, unilateral)
+    # the arrays the loops write: z, forces, output rows, fed road; output rows, fed road
+    for serial, parallel, args, kept, rows_out in (
+            (_law_range, _law_parallel, law, (1, 15, 16, 18), 16),
+            (_plant_range, _plant_parallel, plant, (11, 13), 11)):
+        results = []
+        for width in (1, WIDTH):
+            a = _copies(args)
+            serial(0, n_envs, width, *a)
+            results.append([a[k] for k in kept])
+            a = _copies(args)
+            parallel(width, *a)
+            results.append([a[k] for k in kept])
+        assert np.abs(results[0][kept.index(rows_out)]).max() > 0.0  # rows were written
+        for res in results[1:]:
+            for got, want in zip(res, results[0], strict=True):
+                np.testing.assert_array_equal(got, want)

@@ -24,8 +24,8 @@ no physics of its own:
 * reward terms and termination codes from the fused outputs;
 * with a base controller, imperfect sensors or unilateral tyres, n plant-rate products per
   control step (:mod:`truck_env.core.sim_plant`), or the controller's own compiled loop over
-  them (Contract 2's ``run_linear_loop``, ``TruckSim.linear_loop``; the narrow map from
-  LEAN_MIN_ENVS trucks on, as the plain path);
+  them (Contract 2's ``run_linear_loop``, or without a controller and with unilateral tyres
+  the core's :mod:`truck_env.core.plant_loop`; ``TruckSim.linear_loop``);
   resets in :mod:`truck_env.core.sim_reset`, refills in :mod:`truck_env.core.sim_fill`, info
   dicts in :mod:`truck_env.core.sim_info`;
 * the single env (N = 1, wide product) steps through :mod:`truck_env.core.sim_one`: the same maps
@@ -132,11 +132,14 @@ class TruckSim:
                                                                c == "wheel_lift")
                                   for c in TERMINATIONS[1:]])
         self.per_truck = False
-        # a controller that runs whole control steps in its compiled loop (Contract 2): with
-        # the narrow map from LEAN_MIN_ENVS trucks on, as the plain path
-        self._linear_loop = (loops_its_own_law(controller) and sensors.ideal
-                             and not max_delay_steps and not (self.lagged or self.road_linear)
-                             and not getattr(controller, "preview_distances_m", ()))
+        # whole control steps in one compiled loop (with the narrow map from LEAN_MIN_ENVS
+        # trucks on, as the plain path): a controller's own (Contract 2), or without one the
+        # core's plant loop where the one fused product does not apply (unilateral tyres)
+        own_law = loops_its_own_law(controller) and not getattr(
+            controller, "preview_distances_m", ())
+        self._linear_loop = (sensors.ideal and not max_delay_steps
+                             and not (self.lagged or self.road_linear)
+                             and (own_law or (controller is None and self.unilateral)))
         self.lean = self.n >= LEAN_MIN_ENVS if lean is None else bool(lean)
         self.completer = LeanCompleter(self.lay_c, self.spec,
                                        np.asarray(params.vehicle.tyre_stiffness_n_per_m))
@@ -370,8 +373,10 @@ class TruckSim:
 
     @property
     def linear_loop(self) -> bool:
-        """Whether the controller's compiled loop takes the control steps (Contract 2's
-        ``run_linear_loop``); decided at construction, with the map width and fast paths."""
+        """Whether a compiled loop takes the control steps: the controller's (Contract 2's
+        ``run_linear_loop``) or, without a controller, the core's plant loop
+        (:mod:`truck_env.core.plant_loop`, with unilateral tyres); decided at construction,
+        with the map width and fast paths."""
         return self._linear_loop
 
     @property

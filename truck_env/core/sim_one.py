@@ -4,8 +4,9 @@ Same maps and inputs as ``TruckSim.step`` (the vector path), but with 1-D produc
 small derived quantities (reward terms, limit check, ``info`` scalars) in plain Python: at
 N = 1 each numpy call costs ~1 µs, more than the arithmetic. The exogenous part of each map
 (road, jet, pose) is multiplied out once per refill (:meth:`OneTruck.prefold`); a base
-controller with a compiled closed loop (Contract 2's ``run_linear_loop``) takes the whole
-control step in it (:func:`truck_env.core.sim_plant.loop_step`), any other controller the
+controller with a compiled closed loop (Contract 2's ``run_linear_loop``), or no controller
+with unilateral tyres (the core's plant loop), takes the whole control step in it
+(:func:`truck_env.core.sim_plant.loop_step`), any other controller the
 plant-rate path of :func:`substeps_one`. Results equal the batched path to floating-point
 rounding (~1e-14 relative: the sums run in another order); tests compare the two.
 
@@ -159,7 +160,7 @@ def step_one(sim: TruckSim, action: Any, n_clip: int) -> list[float]:
     if n_clip:
         action = np.clip(action, -1.0, 1.0)
     sim.n_clipped[0] = n_clip
-    if sim.controller is None:
+    if sim.controller is None and not sim.linear_loop:
         inp = one.inp
         inp[:one.s] = sim.out[0, :one.s]
         inp[one.s:] = action
@@ -168,9 +169,10 @@ def step_one(sim: TruckSim, action: Any, n_clip: int) -> list[float]:
         out = full[:one.n_out]
     else:
         a = np.asarray(action, dtype=np.float64)
-        if sim.linear_loop:  # the controller's compiled loop (sim_plant.loop_step)
-            out = loop_step(sim, (sim.actuator.residual_scale * sim.lim) * a[None],
-                            sim.ext_buf[p])[0]
+        if sim.linear_loop:  # a compiled loop (sim_plant.loop_step); the action scales to
+            # the force itself without a controller, else to the residual
+            scale = sim.lim if sim.controller is None else sim.actuator.residual_scale * sim.lim
+            out = loop_step(sim, scale * a[None], sim.ext_buf[p])[0]
         else:
             out = substeps_one(sim, a)
     sim.out = out[None]
@@ -193,7 +195,7 @@ def step_one(sim: TruckSim, action: Any, n_clip: int) -> list[float]:
         one.code = 0
     sim.t += 1
     sim.p = p + 1
-    if sim.controller is None:
+    if sim.controller is None and not sim.linear_loop:
         sim._obs_meas[0] = full[one.n_out:]
     else:
         np.divide(out[sim._sl_meas], MEAS_SCALE, out=sim._obs_meas[0])

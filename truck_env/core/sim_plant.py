@@ -17,10 +17,12 @@ import numpy as np
 
 from ..physics.params import N_WHEELS
 from ..physics.plant import N_BODY, N_DOF, N_JET, N_STATE
+from ..physics.sensors import I_ACTUATOR
 from ..physics.tyre_contact import effective_road_m
 from .checks import MAX_FORCE_SQ, checked_forces, non_finite_forces
 from .contact import contact_outputs
 from .fused import N_SIG
+from .plant_loop import run_plant
 from .refill import preview_heights
 
 if TYPE_CHECKING:
@@ -35,7 +37,7 @@ def substeps(sim: TruckSim, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
     ctrl, sensors = sim.controller, sim.sensors
     scale = lim if ctrl is None else sim.actuator.residual_scale * lim
     residual = scale * a
-    if sim.linear_loop:  # the whole step in the controller's compiled loop
+    if sim.linear_loop:  # the whole step in a compiled loop (the controller's or the core's)
         return loop_step(sim, residual, ext)
     w = ext[:, :N_JET]
     # [sig | 1] measured at the end of each plant step: the start value, held over the
@@ -99,7 +101,8 @@ def substeps(sim: TruckSim, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
 
 
 def loop_step(sim: TruckSim, residual: np.ndarray, ext: np.ndarray) -> np.ndarray:
-    """A control step wholly in the controller's ``run_linear_loop`` (Contract 2): (N, n_out).
+    """A control step wholly in a compiled loop: the controller's ``run_linear_loop``
+    (Contract 2), or without a controller the core's plant loop (:mod:`.plant_loop`): (N, n_out).
     With the wide plant map the loop yields the whole output row (the single env's hot path
     with an ADRC-family base controller), with the narrow one (lean) [x⁺ | linear meas], which
     the completer fills in as on the plain path; with unilateral tyres the loop feeds the
@@ -111,9 +114,15 @@ def loop_step(sim: TruckSim, residual: np.ndarray, ext: np.ndarray) -> np.ndarra
     # unilateral tyres: each truck's static tyre deflection δ0 [m], and the road fed last
     reach = sim.static_tyre / sim._kt if sim.unilateral else _NO_REACH
     fed = np.empty((sim.n, N_WHEELS)) if sim.unilateral else _NO_REACH
-    base = sim.controller.run_linear_loop(
-        w_plant, sim._loop_rows, sim.out[:, sim._sl_meas], sim.out[:, :sim.s], residual,
-        ext[:, :N_JET], road, sim.n_sub, sim.lim, ext[:, -1 - N_SIG:], out, reach, fed)
+    x, meas = sim.out[:, :sim.s], sim.out[:, sim._sl_meas]
+    w, tail = ext[:, :N_JET], ext[:, -1 - N_SIG:]
+    if sim.controller is None:  # the action is the force: the core's own plant loop
+        run_plant(x, meas, residual, w, road, w_plant, sim._loop_rows, sim.n_sub, sim.lim,
+                  I_ACTUATOR.start, tail, out, reach, fed)
+        base = sim._zero_base
+    else:
+        base = sim.controller.run_linear_loop(w_plant, sim._loop_rows, meas, x, residual, w,
+                                              road, sim.n_sub, sim.lim, tail, out, reach, fed)
     # NaN and ±inf make the sum of squares non-finite: the last call's forces, or an earlier
     # call's that were not finite or beyond the bound (the loop keeps those)
     if not np.vdot(base, base) <= MAX_FORCE_SQ:

@@ -1,0 +1,233 @@
+"""The plant's compiled loop (numba): the n plant steps of a control step, trucks in blocks.
+
+The core owns the plant: its map of one plant step (truck_env.core.fused: the wide map,
+rows ``[x | u | base | w | road | sig | 1]``, or the narrow one, rows ``[x | u | w | road]``,
+columns ``[x⁺ | linear measurement]``), the saturation of the forces, the road at each plant
+step (with unilateral tyres the effective road of physics/tyre_contact), and the output row
+of the last step. A base controller with a compiled law (Contract 2's ``run_linear_loop``,
+:mod:`baselines.loop_kernel`) drives the same helpers and calls its law between them;
+:func:`run_plant` drives them with zero base force (no base controller, or the passive
+suspension).
+
+Layout: a block's data are arrays (rows, width), truck last, so every inner loop runs over
+the block's trucks with one map entry held and compiles to vector instructions. Trucks that
+share one map run in blocks of :data:`WIDTH` from :data:`BLOCKS_FROM` trucks on; with fewer,
+or with a map per truck, every truck is a block of width 1 (its loops then run over a map
+row, contiguous). The sums run over the map's rows in order, so all widths and the threaded
+version give the same numbers bit for bit (tests/test_loop_kernels.py).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from ..physics.params import N_WHEELS
+from ..physics.plant import N_BODY
+from ..physics.sensors import I_ATTITUDE
+
+WIDTH = 32
+"""Trucks per block: a block's input and next state (~14 kB at 33 + 21 rows) stay in L1."""
+BLOCKS_FROM = 16
+"""Trucks sharing one map from which they run in blocks of WIDTH (measured on 2 cores: at 8
+trucks blocks of 1 and of 8 are about even, at 64 the wide blocks 3x faster)."""
+TASK = 8 * WIDTH
+"""Trucks per thread task of the parallel loops."""
+PARALLEL_FROM = 2 * TASK
+"""Trucks from which the loops run over numba's threads (below, starting them costs more)."""
+_ATT = I_ATTITUDE.start
+
+
+def block_width(n: int, n_maps: int) -> int:
+    """Trucks per block for n trucks and n_maps plant maps (1 shared or one per truck)."""
+    return WIDTH if n_maps == 1 and n >= BLOCKS_FROM else 1
+
+
+@numba.njit(cache=True, inline="always")
+def accumulate(m: np.ndarray, b: int, col0: int, n_col: int, acc: np.ndarray, a0: int,
+               v: np.ndarray, nb: int) -> None:
+    """acc[a0 + a, t] += m[b, col0 + a]·v[b, t] for a < n_col, t < nb (one input row)."""
+    for a in range(n_col):
+        wv = m[b, col0 + a]
+        for t in range(nb):
+            acc[a0 + a, t] += wv * v[b, t]
+
+
+@numba.njit(cache=True, inline="always")
+def _row_into(m: np.ndarray, b: int, col0: int, n_col: int, acc: np.ndarray, a0: int,
+              vb: float) -> None:
+    """acc[a0 + a] += m[b, col0 + a]·vb for a < n_col: :func:`accumulate` for one truck,
+    ``acc`` 1-D (a loop over a contiguous map row, which vectorises)."""
+    for a in range(n_col):
+        acc[a0 + a] += m[b, col0 + a] * vb
+
+
+@numba.njit(cache=True)
+def load(i0: int, nb: int, x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
+         tail: np.ndarray, rows: np.ndarray, act0: int, inp: np.ndarray, rb: np.ndarray,
+         yb: np.ndarray) -> None:
+    """Trucks i0 … i0+nb−1 into a block: state, applied forces (from ``meas`` column act0),
+    jet input and tail into the map's input rows ``inp``, the residual into ``rb``, the
+    attitude reading into ``yb``."""
+    s = x.shape[1]
+    ru, rw, rr = rows[0], rows[1], rows[2]
+    n_tail = inp.shape[0] - rr - N_WHEELS  # 0 in the narrow map
+    for t in range(nb):
+        i = i0 + t
+        for a in range(s):
+            inp[a, t] = x[i, a]
+        for a in range(N_WHEELS):
+            inp[ru + a, t] = meas[i, act0 + a]
+            rb[a, t] = r[i, a]
+        for a in range(3):
+            inp[rw + a, t] = w[i, a]
+            yb[a, t] = meas[i, _ATT + a]
+        for a in range(n_tail):
+            inp[rr + N_WHEELS + a, t] = tail[i, a]
+
+
+@numba.njit(cache=True)
+def drive(j: int, i0: int, nb: int, fb: np.ndarray, rb: np.ndarray, lim: float,
+          road: np.ndarray, reach: np.ndarray, rows: np.ndarray, inp: np.ndarray) -> None:
+    """Plant step j's inputs: u = sat(base ``fb`` + residual ``rb``) and the road (with
+    unilateral tyres, ``reach`` not empty: max(z_r, z_w − δ0), the road at which a lifted
+    wheel's linear tyre carries nothing, physics.tyre_contact.effective_road_m)."""
+    ru, rr = rows[0], rows[2]
+    unilateral = reach.shape[0] > 0
+    for a in range(N_WHEELS):
+        for t in range(nb):
+            v = fb[a, t] + rb[a, t]
+            inp[ru + a, t] = lim if v > lim else (-lim if v < -lim else v)
+        for t in range(nb):
+            v = road[i0 + t, N_WHEELS * j + a]
+            if unilateral:
+                v = max(v, inp[N_BODY + a, t] - reach[i0 + t, a])
+            inp[rr + a, t] = v
+
+
+@numba.njit(cache=True)
+def advance(m: np.ndarray, rows: np.ndarray, s: int, nb: int, inp: np.ndarray,
+            nxt: np.ndarray, yb: np.ndarray) -> None:
+    """One intermediate plant step: x⁺ and the attitude reading from the rows of x, u, w and
+    road (the base and tail rows feed only the output row)."""
+    ru, rw, rr = rows[0], rows[1], rows[2]
+    if inp.shape[1] == 1:  # one truck: 1-D views (made once; a view per row costs more)
+        _advance_one(m, ru, rw, rr, s, inp.ravel(), nxt.ravel(), yb.ravel())
+        return
+    nxt[:, :nb] = 0.0
+    for b in range(ru + N_WHEELS):
+        accumulate(m, b, 0, s, nxt, 0, inp, nb)
+        accumulate(m, b, s + _ATT, 3, nxt, s, inp, nb)
+    for b in range(rw, rr + N_WHEELS):
+        accumulate(m, b, 0, s, nxt, 0, inp, nb)
+        accumulate(m, b, s + _ATT, 3, nxt, s, inp, nb)
+    for a in range(s):
+        for t in range(nb):
+            inp[a, t] = nxt[a, t]
+    for a in range(3):
+        for t in range(nb):
+            yb[a, t] = nxt[s + a, t]
+
+
+@numba.njit(cache=True)
+def _advance_one(m: np.ndarray, ru: int, rw: int, rr: int, s: int, inp: np.ndarray,
+                 nxt: np.ndarray, yb: np.ndarray) -> None:
+    """:func:`advance` for a block of one truck, its arrays 1-D."""
+    for a in range(s + 3):
+        nxt[a] = 0.0
+    for b in range(ru + N_WHEELS):
+        _row_into(m, b, 0, s, nxt, 0, inp[b])
+        _row_into(m, b, s + _ATT, 3, nxt, s, inp[b])
+    for b in range(rw, rr + N_WHEELS):
+        _row_into(m, b, 0, s, nxt, 0, inp[b])
+        _row_into(m, b, s + _ATT, 3, nxt, s, inp[b])
+    for a in range(s):
+        inp[a] = nxt[a]
+    for a in range(3):
+        yb[a] = nxt[s + a]
+
+
+@numba.njit(cache=True)
+def finish(i0: int, nb: int, m: np.ndarray, rows: np.ndarray, fb: np.ndarray,
+           inp: np.ndarray, res: np.ndarray, out: np.ndarray, fed: np.ndarray) -> None:
+    """The last plant step's output row, every input row in order (the wide map's base rows
+    get the last forces ``fb``), into ``out``; with unilateral tyres (``fed`` not empty) the
+    road fed last into ``fed``."""
+    ru, rw, rr = rows[0], rows[1], rows[2]
+    if rw > ru + N_WHEELS:
+        for a in range(N_WHEELS):
+            for t in range(nb):
+                inp[ru + N_WHEELS + a, t] = fb[a, t]
+    n_out = m.shape[1]
+    if inp.shape[1] == 1:  # one truck: 1-D views, as in advance
+        flat, v = res.ravel(), inp.ravel()
+        flat[:] = 0.0
+        for b in range(m.shape[0]):
+            _row_into(m, b, 0, n_out, flat, 0, v[b])
+    else:
+        res[:, :nb] = 0.0
+        for b in range(m.shape[0]):
+            accumulate(m, b, 0, n_out, res, 0, inp, nb)
+    for t in range(nb):
+        for a in range(n_out):
+            out[i0 + t, a] = res[a, t]
+        if fed.shape[0] > 0:
+            for a in range(N_WHEELS):
+                fed[i0 + t, a] = inp[rr + a, t]
+
+
+@numba.njit(cache=True)
+def _plant_range(i0: int, i1: int, width: int, x: np.ndarray, meas: np.ndarray,
+                 r: np.ndarray, w: np.ndarray, road: np.ndarray, wp: np.ndarray,
+                 rows: np.ndarray, n_sub: int, lim: float, act0: int, tail: np.ndarray,
+                 out: np.ndarray, reach: np.ndarray, fed: np.ndarray) -> None:
+    """:func:`run_plant` for trucks i0 … i1−1, blocks of ``width``."""
+    s = x.shape[1]
+    inp = np.zeros((wp.shape[1], width))
+    nxt = np.empty((s + 3, width))
+    res = np.empty((wp.shape[2], width))
+    yb, rb, fb = np.empty((3, width)), np.empty((N_WHEELS, width)), np.zeros((N_WHEELS, width))
+    for j0 in range(i0, i1, width):
+        nb = min(width, i1 - j0)
+        m = wp[j0] if wp.shape[0] > 1 else wp[0]
+        load(j0, nb, x, meas, r, w, tail, rows, act0, inp, rb, yb)
+        for j in range(n_sub):
+            drive(j, j0, nb, fb, rb, lim, road, reach, rows, inp)
+            if j < n_sub - 1:
+                advance(m, rows, s, nb, inp, nxt, yb)
+        finish(j0, nb, m, rows, fb, inp, res, out, fed)
+
+
+@numba.njit(cache=True, parallel=True)
+def _plant_parallel(width: int, x: np.ndarray, meas: np.ndarray, r: np.ndarray,
+                    w: np.ndarray, road: np.ndarray, wp: np.ndarray, rows: np.ndarray,
+                    n_sub: int, lim: float, act0: int, tail: np.ndarray, out: np.ndarray,
+                    reach: np.ndarray, fed: np.ndarray) -> None:
+    n = x.shape[0]
+    for kb in numba.prange((n + TASK - 1) // TASK):
+        _plant_range(kb * TASK, min(n, (kb + 1) * TASK), width, x, meas, r, w, road, wp,
+                     rows, n_sub, lim, act0, tail, out, reach, fed)
+
+
+def run_plant(x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
+              road: np.ndarray, wp: np.ndarray, rows: np.ndarray, n_sub: int, lim: float,
+              act0: int, tail: np.ndarray, out: np.ndarray, reach: np.ndarray,
+              fed: np.ndarray) -> None:
+    """One control step of every truck with zero base force: n_sub plant steps, the forces
+    the residual ``r`` (N, 6) [N] saturated at ±``lim``.
+
+    ``x`` (N, s) the plant state; ``meas`` (N, ·) the reading (the applied forces from
+    column ``act0``); ``w`` (N, 3) the held jet input; ``road`` (N, 6·n_sub) the road at each
+    plant step [m]; ``tail`` (N, 7) [sig | 1] at the step's end; ``wp`` (K, n_in, n_out) the
+    plant map (module docstring; K = 1 shared or K = N per truck), ``rows`` its first rows of
+    u, w and road; ``reach`` (N, 6) the static tyre deflections δ0 [m] with unilateral tyres
+    (the road fed last into ``fed`` (N, 6)) or empty. Writes each truck's output row to
+    ``out``."""
+    n = x.shape[0]
+    width = block_width(n, wp.shape[0])
+    if n >= PARALLEL_FROM:
+        _plant_parallel(width, x, meas, r, w, road, wp, rows, n_sub, lim, act0, tail, out,
+                        reach, fed)
+    else:
+        _plant_range(0, n, width, x, meas, r, w, road, wp, rows, n_sub, lim, act0, tail, out,
+                     reach, fed)
