@@ -127,11 +127,13 @@ def main() -> None:
     report("Pendulum-v1", pend)
     single = _single(lambda: gym.make("FireTruckAttitude-v0", **scen), int(20000 * q), r)
     report("FireTruckAttitude-v0 single, no base", single,
-           _verdict(single, TARGET_SINGLE_NONE * pend, f"{TARGET_SINGLE_NONE} x Pendulum-v1"))
+           _verdict(single, TARGET_SINGLE_NONE * pend, f"{TARGET_SINGLE_NONE} x Pendulum-v1")
+           + f"; {single / pend:.2f} x Pendulum-v1")
     madrc = _single(lambda: gym.make("FireTruckAttitude-v0", base_controller="madrc", **scen),
                     int(3000 * q), r)
     report("FireTruckAttitude-v0 single, MADRC base", madrc,
-           _verdict(madrc, TARGET_SINGLE_MADRC * pend, f"{TARGET_SINGLE_MADRC} x Pendulum-v1"))
+           _verdict(madrc, TARGET_SINGLE_MADRC * pend, f"{TARGET_SINGLE_MADRC} x Pendulum-v1")
+           + f"; {madrc / pend:.2f} x Pendulum-v1")
     uni = {"tyre_contact": "unilateral"}
     for base in (None, "madrc"):
         rate = _single(lambda b=base: gym.make("FireTruckAttitude-v0", base_controller=b,
@@ -142,7 +144,8 @@ def main() -> None:
     single_l = _single(lambda: gym.make("FireTruckAttitude-v0", **scen, **lin),
                        int(20000 * q), r)
     report("FireTruckAttitude-v0 single, no base, control_linear", single_l,
-           _verdict(single_l, TARGET_SINGLE_NONE * pend, f"{TARGET_SINGLE_NONE} x Pendulum-v1"))
+           _verdict(single_l, TARGET_SINGLE_NONE * pend, f"{TARGET_SINGLE_NONE} x Pendulum-v1")
+           + f"; {single_l / pend:.2f} x Pendulum-v1")
     gemm = _plain_gemm(4096, r)
     report("plain float32 GEMM (4096x84)@(84x30), 10 plant steps", gemm, "for scale")
     for base in (None, "madrc"):
@@ -214,12 +217,14 @@ def _reset_time(n_envs: int, repeats: int, **kwargs: object) -> float:
 
 def _ceilings(n_envs: int, repeats: int, blas_threads: int | None) -> None:
     """Upper bounds at N trucks from single parts of a step, each timed alone: the one
-    product of the control map (no base), the road refill per step, and the n plant-rate
-    MADRC calls. A target above a ceiling cannot be met without changing that part."""
+    product of the control map (no base), the road refill per step, and MADRC's compiled
+    loop (its n calls and n plant steps, with the output rows completed). A target above a
+    ceiling cannot be met without changing that part."""
     import gymnasium as gym
     import numpy as np
 
     from truck_env.core.blas import BlasThreads
+    from truck_env.core.sim_plant import loop_step
 
     venv = gym.make_vec("FireTruckAttitude-v0", num_envs=n_envs,
                         vectorization_mode="vector_entry_point", blas_threads=blas_threads)
@@ -233,7 +238,7 @@ def _ceilings(n_envs: int, repeats: int, blas_threads: int | None) -> None:
                          vectorization_mode="vector_entry_point", base_controller="madrc")
     madrc.reset(seed=0)
     msim = madrc.unwrapped.sim
-    meas = msim.out[:, msim._sl_meas].copy()
+    residual = np.zeros((n_envs, 6))
 
     def timed(fn: Callable[[], object], per: int = 1) -> float:
         fn()
@@ -247,16 +252,19 @@ def _ceilings(n_envs: int, repeats: int, blas_threads: int | None) -> None:
     with BlasThreads(blas_threads):
         t_prod = timed(lambda: inp @ sim._w_ctrl)
         t_road = timed(lambda: sim._fill_many(idx, 0, sim.k), per=sim.k_chunk)
-        t_ctrl = timed(lambda: [msim.controller.compute(meas) for _ in range(msim.n_sub)])
+        t_ctrl = timed(lambda: loop_step(msim, residual, msim.ext_buf[0]))
     print(f"\n# ceilings at N = {n_envs} (each part alone, best of {max(repeats, 3)}):")
     for name, t in (("control-map product (no base), one per step", t_prod),
                     ("input refill (road, jet, pose) per step", t_road),
-                    (f"{msim.n_sub} MADRC calls per step", t_ctrl)):
+                    (f"MADRC's compiled loop ({msim.n_sub} calls, plant steps) per step",
+                     t_ctrl)):
         print(f"{name:52s} {t * 1e3:8.2f} ms  -> <= {n_envs / t:>12,.0f} env-steps/s")
 
 
 def _verdict(rate: float, target: float, name: str) -> str:
-    return f"{'meets' if rate >= target else 'MISSES'} target >= {name} ({rate / target:.2f}x)"
+    """'meets/MISSES target >= name (share of the target)'."""
+    return (f"{'meets' if rate >= target else 'MISSES'} target >= {name} "
+            f"({rate / target:.2f} of it)")
 
 
 if __name__ == "__main__":

@@ -42,7 +42,8 @@ def snapshot(sim: Any, i: int) -> dict[str, Any]:
     m = sim.meas[i]
     x_rel = np.linspace(-(v.front_axle_m + v.rear_axle_m) - RENDER_BEHIND_M, RENDER_AHEAD_M,
                         RENDER_POINTS)
-    ahead = spec.road.heights_m(sim.front_distance_m(i) + x_rel)  # (K, 2)
+    front_m = spec.start_distance_m + spec.speed_m_s * float(sim.k[i]) * sim.control_dt
+    ahead = spec.road.heights_m(front_m + x_rel)  # (K, 2) at the front axle's distance
     return {
         "heave_m": float(m[0]), "pitch_rad": float(m[1]), "roll_rad": float(m[2]),
         "wheel_z_m": sim.x[i, N_BODY:N_DOF].copy(),

@@ -27,6 +27,23 @@ LEAN_MIN_ENVS = 128
 """From this many trucks on the core uses the narrow product (measured crossover, 2 cores)."""
 
 
+def narrow_maps(w_control: np.ndarray, w_plant: np.ndarray, lay_p: Layout, n_ctrl_rows: int
+                ) -> tuple[np.ndarray, np.ndarray]:
+    """The [x⁺ | linear meas] columns of a control and a plant map (one truck's or a stack)
+    and the rows they depend on: the control map's first ``n_ctrl_rows`` (the pass-through
+    rows [sig | 1 | sig | 1] at the end of its input are zero there), the plant map's
+    [x | u | w | road] (its [base] and [sig | 1] rows are zero there). Exact: the dropped
+    rows are checked to be zero."""
+    width = lay_p.s + N_LINEAR
+    ctrl = w_control[..., :width]
+    assert not ctrl[..., n_ctrl_rows:, :].any(), "narrow control map uses pass-through rows"
+    plant = w_plant[..., :width]
+    keep = np.r_[0:lay_p.base_in.start, lay_p.w.start:lay_p.road(0).stop]
+    assert not np.delete(plant, keep, axis=-2).any(), "narrow plant map uses pass-through"
+    return (np.ascontiguousarray(ctrl[..., :n_ctrl_rows, :]),
+            np.ascontiguousarray(plant[..., keep, :]))
+
+
 class LeanCompleter:
     """Builds the full output row layout of :class:`truck_env.core.fused.Layout` from the narrow
     product ``[x⁺ | linear measurement]``."""

@@ -53,12 +53,12 @@ from ..physics.actuator import ActuatorParams
 from ..physics.params import N_WHEELS, TruckParams
 from ..physics.plant import N_JET, N_STATE
 from ..physics.sensor_errors import IDEAL, SensorErrors
-from ..physics.sensors import MEAS_SCALE, N_LINEAR, N_MEAS
+from ..physics.sensors import MEAS_SCALE, N_MEAS
 from ..physics.tyre_contact import check_tyre_contact
 from ..physics.validation import check_int
 from .checks import non_finite_state
 from .fused import N_SIG, ROAD_SAMPLINGS, Layout, OutputSpec, PlantMaps, term_aggregator
-from .lean import LEAN_MIN_ENVS, LeanCompleter
+from .lean import LEAN_MIN_ENVS, LeanCompleter, narrow_maps
 from .observation import ObservationConfig
 from .refill import (
     JetPlan,
@@ -236,18 +236,8 @@ class TruckSim:
         """The maps the hot path multiplies by: all columns, or [x⁺ | linear meas] (lean)."""
         if not self.lean:
             return maps.w_control, maps.w_plant
-        width = self.s + N_LINEAR  # the same for one truck's maps and for a stack
-        # the narrow columns ignore the pass-through rows [sig | 1 | sig | 1] at the end of
-        # the control map's input: drop them from the product (exact: they are zero)
-        rows = self.s + N_WHEELS + self._col_now
-        ctrl = maps.w_control[..., :width]
-        assert not ctrl[..., rows:, :].any(), "narrow control map depends on pass-through rows"
-        # likewise the plant map's [base] and [sig | 1] rows: keep [x | u | w | road]
-        plant = maps.w_plant[..., :width]
-        lay = self.lay_p
-        keep = np.r_[0:lay.base_in.start, lay.w.start:lay.road(0).stop]
-        assert not np.delete(plant, keep, axis=-2).any(), "narrow plant map uses pass-through"
-        return np.ascontiguousarray(ctrl[..., :rows, :]), np.ascontiguousarray(plant[..., keep, :])
+        return narrow_maps(maps.w_control, maps.w_plant, self.lay_p,
+                           self.s + N_WHEELS + self._col_now)
 
     def _static(self, maps: PlantMaps) -> np.ndarray:
         """Static tyre loads [N]: the constant row of the tyre columns."""
@@ -399,12 +389,6 @@ class TruckSim:
         if self.max_episode_steps is not None:
             trunc |= k >= self.max_episode_steps
         return trunc & (self.code == 0)
-
-    def front_distance_m(self, i: int) -> float:
-        spec = self.specs[i]
-        assert spec is not None
-        return spec.start_distance_m + spec.speed_m_s * float(self.t - self.k0[i]) * \
-            self.control_dt
 
     # -------------------------------------------------------------------------------- info
 
