@@ -47,9 +47,9 @@ _RATE = I_RATES.start
 @numba.njit(cache=True, inline="always", error_model="numpy")
 def _fal(e: float, p: float, dlt: float, slope: float) -> float:
     """fal as e·|e|^p outside the zone |e| <= dlt, e·slope inside (p = τ − 1; eq 34): for
-    τ = ½, ¾ and ¼ by square roots (e / √max(|e|, δ) for ½), as :func:`baselines.fal.fal` (the same
-    operations: ~20x cheaper than the power, and these loops then compile to vector
-    instructions), any other τ by the power as :func:`baselines.adrc_floats.float_step`."""
+    τ = ½, ¾ and ¼ by square roots (e / √max(|e|, δ) for ½), as :func:`baselines.fal.fal`
+    (the same operations; ~20x cheaper than the power: 60 calls per truck and control step),
+    any other τ by the power as :func:`baselines.adrc_floats.float_step`."""
     if p == 0.0:
         return e
     a = -e if e < 0.0 else e

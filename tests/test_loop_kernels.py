@@ -11,7 +11,14 @@ import pytest
 
 import truck_env  # noqa: F401  (registers the env)
 from baselines.adrc_floats import float_step
-from baselines.loop_kernel import _law_block, _law_parallel, _law_range, _start_block
+from baselines.fal import fal, zone_slope
+from baselines.loop_kernel import (
+    _fal,
+    _law_block,
+    _law_parallel,
+    _law_range,
+    _start_block,
+)
 from truck_env.core.plant_loop import TASK, WIDTH, _plant_parallel, _plant_range
 from truck_env.physics.sensors import I_ACTUATOR, I_ATTITUDE, I_RATES, N_MEAS
 
@@ -52,6 +59,22 @@ def test_the_compiled_law_is_the_float_step(scale: float, start: bool) -> None:
                    np.zeros((3, 1)), got)
         np.testing.assert_allclose(got[:, 0], want[0], rtol=1e-12, atol=1e-9 * scale)
         np.testing.assert_allclose(z[:, 0], zf, rtol=1e-12, atol=1e-15 * scale)
+
+
+@pytest.mark.parametrize("tau", [1.0, 0.5, 0.75, 0.25, 0.6])
+def test_the_compiled_fal_is_the_batched_fal(tau: float) -> None:
+    """eq 34 with errata 18: the compiled fal gives baselines.fal.fal's bits for the
+    square-root exponents (the same operations) and its values to rounding for any other,
+    inside the linear zone (|e| < δ), at its edge and far outside."""
+    delta = 0.01
+    e = np.concatenate([np.linspace(-2 * delta, 2 * delta, 41), [-5.0, -delta, 0.0, delta, 3.0],
+                        np.random.default_rng(0).normal(0.0, 1.0, 50)])
+    slope = float(zone_slope(tau, delta))
+    got = np.array([_fal(x, tau - 1.0, delta, slope) for x in e])
+    if tau == 0.6:
+        np.testing.assert_allclose(got, fal(e, tau, delta), rtol=1e-15, atol=0.0)
+    else:
+        np.testing.assert_array_equal(got, fal(e, tau, delta))
 
 
 def _loop_args(n_envs: int, unilateral: bool) -> tuple[list, list]:
