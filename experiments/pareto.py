@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from .metrics import N_TO_KN
 from .oracle_front import (
     FrontPoint,
     OracleRun,
@@ -40,6 +41,8 @@ from .oracle_front import (
     price_for_force,
     run_oracle_prices,
 )
+from .pareto_saturation import saturation_check
+from .tables import QUANTITIES
 
 SCENARIO = "paper_random"
 BASELINES = ("passive", "adrc", "madrc", "lqr", "lqr_ff")
@@ -50,8 +53,6 @@ LABELS = {"passive": "Passive", "adrc": "ADRC", "madrc": "MADRC", "lqr": "LQR",
 DEFAULT_PRICES_PER_KN = (1.0, 0.5, 0.3, 0.2, 0.15, 0.1, 0.07, 0.05, 0.03, 0.02, 0.01, 0.005,
                          0.002, 0.001)
 """Force prices λ of the oracle sweep [1/kN]: F from ≈2 to ≈6 kN on this case."""
-QUANTITIES = ("heave", "pitch", "roll")
-N_TO_KN = 1e-3
 
 
 def env_passes_preview() -> bool:
@@ -288,51 +289,6 @@ def build_tables(results: dict[str, list[dict[str, float]]], runs: Sequence[Orac
     return table, front, record
 
 
-SATURATION_CASES = ("paper_random", "paper_sine", "bump_one_side", "bump_two_sides")
-SATURATION_PRICES_PER_KN = (1.0, 0.3, 0.1, 0.03, 0.01)
-MAX_EXTENSIONS = 4
-"""Tenfold cheaper prices tried at most when MADRC's force RMS lies above the traced ones."""
-
-
-def saturation_check(seed: int = 0, prices: Sequence[float] = SATURATION_PRICES_PER_KN
-                     ) -> Any:
-    """Whether the force limit binds for the oracle on each paper case (the harness's first
-    seed): the sweep plus the price at MADRC's force RMS, with MADRC's J beside it."""
-    from .batch import Slot
-    from .cases import collect, run_slots
-    from .report import Table
-
-    rows = []
-    for case in SATURATION_CASES:
-        got = collect([run_slots([Slot(("sat", case, c, ""), seed, case)
-                                  for c in ("passive", "madrc")])])
-        passive = got["sat", case, "passive", ""].summaries[0]
-        madrc = got["sat", case, "madrc", ""].summaries[0]
-        den = [passive[f"{q}_rms"] for q in QUANTITIES]
-        runs = run_oracle_prices([seed], sorted(prices, reverse=True), scenario=case)
-        lam = min(prices)
-        for _ in range(MAX_EXTENSIONS):  # MADRC above the traced forces: cheaper force
-            if max(r.force_rms_n[0] for r in runs) >= madrc["force_rms"]:
-                break
-            lam /= 10.0
-            runs += run_oracle_prices([seed], [lam], scenario=case)
-        runs += run_oracle_prices([seed], [price_for_force(runs, madrc["force_rms"])],
-                                  scenario=case)
-        for r in runs:
-            sol, dt = r.plans[0].solution, r.trajectories[0].dt_s / r.plans[0].every
-            hit = np.flatnonzero(np.any(sol.active != 0, axis=1))
-            when = f"{dt * hit[0]:.3f}-{dt * (hit[-1] + 1):.3f}" if hit.size else ""
-            rows.append((case, r.force_price_per_kn, r.j[0], N_TO_KN * r.force_rms_n[0],
-                         N_TO_KN * sol.peak_force_n, sol.n_active, when,
-                         per_seed_j(madrc, den), N_TO_KN * madrc["force_rms"], sol.solve_s))
-    return Table("pareto_saturation", f"Does the 25 kN limit bind for the oracle? (seed {seed}; "
-                 "the last row per case is at MADRC's force RMS)",
-                 ("case", "force price [1/kN]", "J oracle [-]", "force RMS [kN]",
-                  "force peak [kN]", "strut-steps at the limit", "at the limit during [s]",
-                  "J MADRC [-]", "MADRC force RMS [kN]", "plan time [s]"), tuple(rows),
-                 digits=4)
-
-
 def plot(stats: dict[str, dict[str, float]], points: Sequence[FrontPoint], path: Path) -> Path:
     """J (log) against force RMS [kN]: the oracle's front as a line, the controllers as
     markers; (a) the whole front, (b) zoomed on the controllers."""
@@ -396,7 +352,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             for r in runs}}
     tables = [table, front]
     if not args.no_saturation:
-        tables.append(saturation_check())
+        tables.append(saturation_check())  # experiments/pareto_saturation.py
     t3 = time.perf_counter()
     record["wall_s"] = {"controllers": t1 - t0, "oracle": t2 - t1, "saturation": t3 - t2}
     record["tables"] = {t.key: table_as_records(t) for t in tables}
