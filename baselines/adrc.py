@@ -33,11 +33,12 @@ through two backends written out for speed: in-place numpy on preallocated (3, n
 small single-threaded matrix products per call), and for ``n_envs == 1`` plain Python floats
 (:mod:`baselines.adrc_floats`, one function with the controller's constants as a tuple;
 numpy on 3-element arrays is several times slower than plain Python). In the env the family
-runs whole control steps through a third, compiled copy of the float step
-(:mod:`baselines.loop_kernel`, Contract 2's ``run_linear_loop``). Tests check the backends
-against each other (≤ 1e-12; the compiled law against the float step in
-``tests/test_linear_loop.py``), against :func:`adrc_step` itself, and against pinned outputs
-of the plain :func:`adrc_step` implementation they replaced
+runs whole control steps through a third, compiled backend: the float step's operations
+with fal's square-root exponents as the numpy backend's (:mod:`baselines.loop_kernel`,
+Contract 2's ``run_linear_loop``). Tests check the backends against each other (≤ 1e-12; the
+compiled law against the float step in ``tests/test_loop_kernels.py``), against
+:func:`adrc_step` itself, and against pinned outputs of the plain :func:`adrc_step`
+implementation they replaced
 (``tests/test_baselines_regression.py``).
 """
 

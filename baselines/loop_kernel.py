@@ -24,15 +24,8 @@ import numba
 import numpy as np
 
 from truck_env.core.checks import MAX_FORCE_SQ
-from truck_env.core.plant_loop import (
-    PARALLEL_FROM,
-    TASK,
-    advance,
-    block_width,
-    drive,
-    finish,
-    load,
-)
+from truck_env.core.plant_loop import advance, block_width, drive, finish, load, run_split
+from truck_env.physics.params import N_WHEELS
 from truck_env.physics.sensors import I_RATES
 
 from .adrc_floats import N_CHANNEL_TERMS, N_PAIR_TERMS
@@ -42,6 +35,10 @@ _CH0 = N_PAIR_TERMS
 _T0 = N_PAIR_TERMS + 3 * N_CHANNEL_TERMS
 """Offset of T's pair terms in ``c``."""
 _RATE = I_RATES.start
+N_Z = 9
+"""Observer states: z1, z2, z3 of heave, pitch and roll."""
+_ROW = N_PAIR_TERMS // 3
+"""Constants per row of B or T in ``c``: 3 wheel-pair sums, then 3 differences."""
 
 
 @numba.njit(cache=True, inline="always", error_model="numpy")
@@ -73,7 +70,7 @@ def _law_block(nb: int, c: np.ndarray, z: np.ndarray, y: np.ndarray, u: np.ndarr
     [N] (6), ``d`` the jet terms F_l·H (3), ``s`` scratch for the virtual control (3); arrays
     (·, ≥ nb), truck last. The observer start is the caller's (:func:`_start_block`)."""
     for ch in range(3):
-        b = 6 * ch
+        b = _ROW * ch
         c0, c1, c2, c3, c4, c5 = c[b], c[b + 1], c[b + 2], c[b + 3], c[b + 4], c[b + 5]
         k = _CH0 + N_CHANNEL_TERMS * ch
         h, b1, b2, hb3, nkp, nkd = c[k], c[k + 1], c[k + 2], c[k + 3], c[k + 4], c[k + 5]
@@ -81,9 +78,7 @@ def _law_block(nb: int, c: np.ndarray, z: np.ndarray, y: np.ndarray, u: np.ndarr
         pa, da, sla, pb, db, slb = (c[k + 9], c[k + 10], c[k + 11], c[k + 12], c[k + 13],
                                     c[k + 14])
         for t in range(nb):
-            p0, p1, p2 = u[0, t] + u[1, t], u[2, t] + u[3, t], u[4, t] + u[5, t]
-            q0, q1, q2 = u[0, t] - u[1, t], u[2, t] - u[3, t], u[4, t] - u[5, t]
-            sa = c0 * p0 + c1 * p1 + c2 * p2 + c3 * q0 + c4 * q1 + c5 * q2
+            sa = _s_applied(c0, c1, c2, c3, c4, c5, u, t)
             dc = d[ch, t]
             z1, z2, z3 = z[3 * ch, t], z[3 * ch + 1, t], z[3 * ch + 2, t]
             e = z1 - y[ch, t]
@@ -96,7 +91,7 @@ def _law_block(nb: int, c: np.ndarray, z: np.ndarray, y: np.ndarray, u: np.ndarr
             s[ch, t] = nkp * f1 + nkd * f2 - (z3 + dc)
             z[3 * ch, t], z[3 * ch + 1, t], z[3 * ch + 2, t] = z1, z2, z3
     for k in range(3):  # U = T·S per wheel pair
-        q = _T0 + 6 * k
+        q = _T0 + _ROW * k
         a0, a1, a2, a3, a4, a5 = c[q], c[q + 1], c[q + 2], c[q + 3], c[q + 4], c[q + 5]
         for t in range(nb):
             pp = a0 * s[0, t] + a1 * s[1, t] + a2 * s[2, t]
@@ -105,19 +100,26 @@ def _law_block(nb: int, c: np.ndarray, z: np.ndarray, y: np.ndarray, u: np.ndarr
             out[2 * k + 1, t] = pp - qq
 
 
+@numba.njit(cache=True, inline="always")
+def _s_applied(c0: float, c1: float, c2: float, c3: float, c4: float, c5: float,
+               u: np.ndarray, t: int) -> float:
+    """One channel of S_applied = B·U (eq 31) for truck t: its row of B as wheel-pair sums
+    c0–c2 and differences c3–c5 (adrc_floats.float_constants)."""
+    p0, p1, p2 = u[0, t] + u[1, t], u[2, t] + u[3, t], u[4, t] + u[5, t]
+    q0, q1, q2 = u[0, t] - u[1, t], u[2, t] - u[3, t], u[4, t] - u[5, t]
+    return c0 * p0 + c1 * p1 + c2 * p2 + c3 * q0 + c4 * q1 + c5 * q2
+
+
 @numba.njit(cache=True)
 def _start_block(c: np.ndarray, z: np.ndarray, u: np.ndarray, d: np.ndarray, t: int) -> None:
     """observer_start's z3 + d = −S_applied for truck t (z1, z2 are set from the reading)."""
-    p0, p1, p2 = u[0, t] + u[1, t], u[2, t] + u[3, t], u[4, t] + u[5, t]
-    q0, q1, q2 = u[0, t] - u[1, t], u[2, t] - u[3, t], u[4, t] - u[5, t]
     for ch in range(3):
-        b = 6 * ch
-        sa = (c[b] * p0 + c[b + 1] * p1 + c[b + 2] * p2 + c[b + 3] * q0 + c[b + 4] * q1
-              + c[b + 5] * q2)
+        b = _ROW * ch
+        sa = _s_applied(c[b], c[b + 1], c[b + 2], c[b + 3], c[b + 4], c[b + 5], u, t)
         z[3 * ch + 2, t] = -(sa + d[ch, t])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _law_range(i0: int, i1: int, width: int, c: np.ndarray, z: np.ndarray,
                start: np.ndarray, d: np.ndarray, x: np.ndarray, meas: np.ndarray,
                r: np.ndarray, w: np.ndarray, road: np.ndarray, wp: np.ndarray,
@@ -125,21 +127,26 @@ def _law_range(i0: int, i1: int, width: int, c: np.ndarray, z: np.ndarray,
                base_out: np.ndarray, out: np.ndarray, reach: np.ndarray,
                fed: np.ndarray) -> None:
     """:func:`run_law_loop` for trucks i0 … i1−1, blocks of ``width``."""
+    if wp.shape[0] > 1 and width != 1:
+        raise ValueError("a map per truck needs blocks of one truck (block_width)")
     s = x.shape[1]
+    # the block's arrays, C-contiguous (plant_loop's helpers take ravel() views of them)
     inp = np.zeros((wp.shape[1], width))
     nxt = np.empty((s + 3, width))
     res = np.empty((wp.shape[2], width))
-    zb, db, yb = np.empty((9, width)), np.empty((3, width)), np.empty((3, width))
-    vb, fb, rb = np.empty((3, width)), np.empty((6, width)), np.empty((6, width))
+    zb, db, yb = np.empty((N_Z, width)), np.empty((3, width)), np.empty((3, width))
+    vb = np.empty((3, width))
+    fb, rb = np.empty((N_WHEELS, width)), np.empty((N_WHEELS, width))
     flagged = np.zeros(width, dtype=np.bool_)
-    u = inp[rows[0]:rows[0] + 6]  # the applied forces: the law's reading, the plant's input
+    u = inp[rows[0]:rows[0] + N_WHEELS]  # the applied forces: the law's reading, the plant's
+
     for j0 in range(i0, i1, width):
         nb = min(width, i1 - j0)
         m = wp[j0] if wp.shape[0] > 1 else wp[0]
         load(j0, nb, x, meas, r, w, tail, rows, act0, inp, rb, yb)
         for t in range(nb):
             i = j0 + t
-            for a in range(9):
+            for a in range(N_Z):
                 zb[a, t] = z[i, a]
             for a in range(3):
                 db[a, t] = d[i, a]
@@ -153,34 +160,22 @@ def _law_range(i0: int, i1: int, width: int, c: np.ndarray, z: np.ndarray,
             _law_block(nb, c, zb, yb, u, db, vb, fb)
             for t in range(nb):
                 ss = 0.0
-                for a in range(6):
+                for a in range(N_WHEELS):
                     ss += fb[a, t] * fb[a, t]
                 if not flagged[t] and not ss <= MAX_FORCE_SQ:  # NaN fails it too
                     flagged[t] = True  # Contract 2's check: the env raises on these
-                    for a in range(6):
+                    for a in range(N_WHEELS):
                         base_out[j0 + t, a] = fb[a, t]
             drive(j, j0, nb, fb, rb, lim, road, reach, rows, inp)
             if j < n_sub - 1:
                 advance(m, rows, s, nb, inp, nxt, yb)
         finish(j0, nb, m, rows, fb, inp, res, out, fed)
         for t in range(nb):
-            for a in range(9):
+            for a in range(N_Z):
                 z[j0 + t, a] = zb[a, t]
             if not flagged[t]:
-                for a in range(6):
+                for a in range(N_WHEELS):
                     base_out[j0 + t, a] = fb[a, t]
-
-
-@numba.njit(cache=True, parallel=True)
-def _law_parallel(width: int, c: np.ndarray, z: np.ndarray, start: np.ndarray,
-                  d: np.ndarray, x: np.ndarray, meas: np.ndarray, r: np.ndarray,
-                  w: np.ndarray, road: np.ndarray, wp: np.ndarray, rows: np.ndarray,
-                  n_sub: int, lim: float, act0: int, tail: np.ndarray, base_out: np.ndarray,
-                  out: np.ndarray, reach: np.ndarray, fed: np.ndarray) -> None:
-    n = x.shape[0]
-    for kb in numba.prange((n + TASK - 1) // TASK):
-        _law_range(kb * TASK, min(n, (kb + 1) * TASK), width, c, z, start, d, x, meas, r, w,
-                   road, wp, rows, n_sub, lim, act0, tail, base_out, out, reach, fed)
 
 
 def run_law_loop(c: np.ndarray, z: np.ndarray, start: np.ndarray, d: np.ndarray,
@@ -197,10 +192,5 @@ def run_law_loop(c: np.ndarray, z: np.ndarray, start: np.ndarray, d: np.ndarray,
     ``out`` and the last call's forces [N] to ``base_out`` (N, 6), or a call's forces that
     were non-finite or beyond 1e30 N, for the env's check."""
     n = x.shape[0]
-    width = block_width(n, wp.shape[0])
-    if n >= PARALLEL_FROM:
-        _law_parallel(width, c, z, start, d, x, meas, r, w, road, wp, rows, n_sub, lim, act0,
-                      tail, base_out, out, reach, fed)
-    else:
-        _law_range(0, n, width, c, z, start, d, x, meas, r, w, road, wp, rows, n_sub, lim,
-                   act0, tail, base_out, out, reach, fed)
+    run_split(_law_range, n, block_width(n, wp.shape[0]), c, z, start, d, x, meas, r, w, road,
+              wp, rows, n_sub, lim, act0, tail, base_out, out, reach, fed)

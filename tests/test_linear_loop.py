@@ -14,7 +14,7 @@ from baselines.base import PassiveController
 from truck_env.controllers import register_controller
 from truck_env.core.fused import Layout
 from truck_env.core.lean import LEAN_MIN_ENVS
-from truck_env.core.plant_loop import BLOCKS_FROM, TASK
+from truck_env.core.plant_loop import PARALLEL_FROM
 from truck_env.physics.plant import N_STATE
 
 LOOPED = ("passive", "adrc", "madrc", "conventional", "ladrc", "lmadrc")
@@ -152,26 +152,33 @@ def test_controllers_without_a_loop_take_the_plain_path() -> None:
     assert not env.unwrapped.sim.linear_loop
 
 
-@pytest.mark.parametrize("n", [40, 2 * TASK + 3])
+@pytest.mark.parametrize("n", [40, PARALLEL_FROM + 3])
 def test_batches_loop_in_blocks_with_the_map_of_their_size(n: int) -> None:
-    """From BLOCKS_FROM trucks on a shared map runs in blocks (core/plant_loop.py), from
-    PARALLEL_FROM on over numba's threads (2 tasks and a part here); from LEAN_MIN_ENVS on
+    """From plant_loop.BLOCKS_FROM trucks on a shared map runs in blocks, from
+    PARALLEL_FROM on in parts over threads; from LEAN_MIN_ENVS on
     with the narrow map, completed as on the plain path. The plain path is the reference."""
     sim = gym.make_vec("FireTruckAttitude-v0", num_envs=n, base_controller="madrc",
                        vectorization_mode="vector_entry_point").unwrapped.sim
-    assert sim.linear_loop and sim.lean == (n >= LEAN_MIN_ENVS) and n >= BLOCKS_FROM
+    assert sim.linear_loop and sim.lean == (n >= LEAN_MIN_ENVS) and not sim.per_truck
     looped = _rollout("madrc", True, steps=30, n_envs=n)
     plain = _rollout("madrc", False, steps=30, n_envs=n)
     assert _rel(looped, plain) < 1e-9
 
 
-def test_randomised_trucks_loop_each_over_its_own_narrow_map() -> None:
-    """Per-truck maps (mass randomisation) take the per-truck loop, with the narrow map from
-    LEAN_MIN_ENVS trucks on."""
+@pytest.mark.parametrize("tyres", [{}, {"tyre_contact": "unilateral",
+                                       "scenario": "bump_two_sides",
+                                       "scenario_kwargs": {"height_m": 0.1, "speed_kmh": 20.0}}])
+def test_randomised_trucks_loop_each_over_its_own_narrow_map(tyres: dict) -> None:
+    """Per-truck maps (mass randomisation) take blocks of one truck, with the narrow map from
+    LEAN_MIN_ENVS trucks on; with bilateral and with unilateral tyres (a tall bump)."""
     n = LEAN_MIN_ENVS + 2
-    kw = {"n_envs": n, "randomization": {}}
-    looped = _rollout("madrc", True, steps=30, **kw)
-    plain = _rollout("madrc", False, steps=30, **kw)
+    sim = gym.make_vec("FireTruckAttitude-v0", num_envs=n, base_controller="madrc",
+                       vectorization_mode="vector_entry_point", randomization={},
+                       **tyres).unwrapped.sim
+    assert sim.linear_loop and sim.lean and sim.per_truck
+    steps = 120 if tyres else 30
+    looped = _rollout("madrc", True, steps=steps, n_envs=n, randomization={}, **tyres)
+    plain = _rollout("madrc", False, steps=steps, n_envs=n, randomization={}, **tyres)
     assert _rel(looped, plain) < 1e-9
 
 

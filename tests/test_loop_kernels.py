@@ -15,11 +15,13 @@ from baselines.fal import fal, zone_slope
 from baselines.loop_kernel import (
     _fal,
     _law_block,
-    _law_parallel,
     _law_range,
     _start_block,
 )
-from truck_env.core.plant_loop import TASK, WIDTH, _plant_parallel, _plant_range
+from truck_env.core.fused import N_SIG
+from truck_env.core.plant_loop import PARALLEL_FROM, WIDTH, _plant_range, run_split
+from truck_env.physics.params import N_WHEELS
+from truck_env.physics.plant import N_JET
 from truck_env.physics.sensors import I_ACTUATOR, I_ATTITUDE, I_RATES, N_MEAS
 
 
@@ -93,13 +95,15 @@ def _loop_args(n_envs: int, unilateral: bool) -> tuple[list, list]:
     start = np.zeros(n_envs, dtype=bool)
     start[::5] = True
     plant = [sim.out[:, :sim.s].copy(), sim.out[:, sim._sl_meas].copy(),
-             rng.uniform(-2e4, 2e4, (n_envs, 6)), ext[:, :3].copy(),
-             ext[:, 3:3 + 6 * n_sub].copy(), w_plant, sim._loop_rows, n_sub, float(sim.lim),
-             I_ACTUATOR.start, ext[:, -7:].copy()]
+             rng.uniform(-2e4, 2e4, (n_envs, N_WHEELS)), ext[:, :N_JET].copy(),
+             ext[:, N_JET:N_JET + N_WHEELS * n_sub].copy(), w_plant, sim._loop_rows, n_sub,
+             float(sim.lim), I_ACTUATOR.start, ext[:, -1 - N_SIG:].copy()]
     law = [c, rng.normal(0.0, 1e-3, (n_envs, 9)), start, rng.normal(0.0, 1e-2, (n_envs, 3)),
            *plant, np.zeros((n_envs, 6))]
-    tyres = [(sim.static_tyre / sim._kt) if unilateral else no,
-             np.zeros((n_envs, 6)) if unilateral else no]
+    # unilateral: a reach of 0.1 mm (instead of the static deflection) lifts the wheels
+    # that are more than that above the road, so the effective road differs from the true
+    tyres = [np.full((n_envs, N_WHEELS), 1e-4) if unilateral else no,
+             np.zeros((n_envs, N_WHEELS)) if unilateral else no]
     out = np.zeros((n_envs, w_plant.shape[2]))
     return [*law, out, *tyres], [*plant, out, *tyres]
 
@@ -108,28 +112,31 @@ def _copies(args: list) -> list:
     return [x.copy() if isinstance(x, np.ndarray) else x for x in args]
 
 
-@pytest.mark.parametrize("n_envs", [WIDTH + 5, 2 * TASK + 7])
+@pytest.mark.parametrize("n_envs", [WIDTH + 5, PARALLEL_FROM + 7])
 @pytest.mark.parametrize("unilateral", [False, True])
 def test_the_plant_loop_gives_the_same_bits_in_blocks_of_any_width(n_envs: int,
                                                                    unilateral: bool) -> None:
     """The same operations in the same order whatever the block: observer states, forces,
     output rows and the fed road are identical in blocks of WIDTH trucks, of one truck and
-    over threads, with the law and without (wide map at WIDTH + 5 trucks, narrow at 2 tasks
-    and a part)."""
+    in parts over threads, with the law and without (wide map at WIDTH + 5 trucks, narrow and
+    threads at PARALLEL_FROM + 7)."""
     law, plant = _loop_args(n_envs, unilateral)
     # the arrays the loops write: z, forces, output rows, fed road; output rows, fed road
-    for serial, parallel, args, kept, rows_out in (
-            (_law_range, _law_parallel, law, (1, 15, 16, 18), 16),
-            (_plant_range, _plant_parallel, plant, (11, 13), 11)):
+    for kernel, args, kept, rows_out, road_arg in (
+            (_law_range, law, (1, 15, 16, 18), 16, 8),
+            (_plant_range, plant, (11, 13), 11, 4)):
         results = []
         for width in (1, WIDTH):
             a = _copies(args)
-            serial(0, n_envs, width, *a)
+            kernel(0, n_envs, width, *a)  # one part, this thread
             results.append([a[k] for k in kept])
             a = _copies(args)
-            parallel(width, *a)
+            run_split(kernel, n_envs, width, *a)  # in parts over threads from PARALLEL_FROM
             results.append([a[k] for k in kept])
         assert np.abs(results[0][kept.index(rows_out)]).max() > 0.0  # rows were written
+        if unilateral:  # some wheel was in the air: fed a road above the true one
+            true_last = args[road_arg][:, -N_WHEELS:]
+            assert (results[0][-1] > true_last).any()
         for res in results[1:]:
             for got, want in zip(res, results[0], strict=True):
                 np.testing.assert_array_equal(got, want)

@@ -7,7 +7,7 @@ affine functions of others, so the core multiplies only by the ``[x⁺ | linear 
 columns of the same map and fills in the rest here with the same formulas (equal to the wide
 product up to floating-point rounding; a test checks it), one compiled loop over the trucks
 (numba: the numpy version's ~25 passes over strided columns cost ~1.5–2.2 ms at N = 4096, the
-loop ~0.3 ms).
+loop 0.36–0.38 ms alone and up to ~1 ms inside a step, whose other arrays evict its inputs).
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ import numba
 import numpy as np
 
 from ..physics.params import N_WHEELS
+from ..physics.plant import N_BODY
 from ..physics.sensors import I_ROLL, I_STROKE, N_LINEAR
 from .fused import Layout, OutputSpec
 
@@ -109,7 +110,7 @@ def _complete(lean: np.ndarray, applied: np.ndarray, sig: np.ndarray, road_last:
         left = 0.0
         right = 0.0
         for a in range(w):
-            tyre = (lean[i, 3 + a] - road_last[i, a]) * -kt[a] + static_tyre[k, a]  # z_w − z_r
+            tyre = (lean[i, N_BODY + a] - road_last[i, a]) * -kt[a] + static_tyre[k, a]  # z_w−z_r
             o[c_tyre + a] = tyre
             o[c_road + a] = road_last[i, a]
             o[c_base + a] = base[i, a] if base.shape[0] > 0 else 0.0

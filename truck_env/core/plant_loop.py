@@ -19,6 +19,9 @@ version give the same numbers bit for bit (tests/test_loop_kernels.py).
 
 from __future__ import annotations
 
+import threading
+from collections.abc import Callable
+
 import numba
 import numpy as np
 
@@ -27,14 +30,15 @@ from ..physics.plant import N_BODY
 from ..physics.sensors import I_ATTITUDE
 
 WIDTH = 32
-"""Trucks per block: a block's input and next state (~14 kB at 33 + 21 rows) stay in L1."""
+"""Trucks per block: with the narrow map (33 input, 21 next-state rows: ~14 kB) a block's
+working set stays in L1; with the wide one (16–127 trucks: 46 + 21 + 104 output rows, ~43 kB)
+its output rows spill to L2."""
 BLOCKS_FROM = 16
 """Trucks sharing one map from which they run in blocks of WIDTH (measured on 2 cores: at 8
 trucks blocks of 1 and of 8 are about even, at 64 the wide blocks 3x faster)."""
-TASK = 8 * WIDTH
-"""Trucks per thread task of the parallel loops."""
-PARALLEL_FROM = 2 * TASK
-"""Trucks from which the loops run over numba's threads (below, starting them costs more)."""
+PARALLEL_FROM = 512
+"""Trucks from which the loops run in parts over threads (:func:`run_split`; below, a thread
+costs more than it saves: a step of 512 trucks takes ~1–2 ms, a thread's start ~0.1 ms)."""
 _ATT = I_ATTITUDE.start
 
 
@@ -176,13 +180,16 @@ def finish(i0: int, nb: int, m: np.ndarray, rows: np.ndarray, fb: np.ndarray,
                 fed[i0 + t, a] = inp[rr + a, t]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)
 def _plant_range(i0: int, i1: int, width: int, x: np.ndarray, meas: np.ndarray,
                  r: np.ndarray, w: np.ndarray, road: np.ndarray, wp: np.ndarray,
                  rows: np.ndarray, n_sub: int, lim: float, act0: int, tail: np.ndarray,
                  out: np.ndarray, reach: np.ndarray, fed: np.ndarray) -> None:
     """:func:`run_plant` for trucks i0 … i1−1, blocks of ``width``."""
+    if wp.shape[0] > 1 and width != 1:
+        raise ValueError("a map per truck needs blocks of one truck (block_width)")
     s = x.shape[1]
+    # the block's arrays, C-contiguous: a block of one truck's ravel() is a view of them
     inp = np.zeros((wp.shape[1], width))
     nxt = np.empty((s + 3, width))
     res = np.empty((wp.shape[2], width))
@@ -198,15 +205,36 @@ def _plant_range(i0: int, i1: int, width: int, x: np.ndarray, meas: np.ndarray,
         finish(j0, nb, m, rows, fb, inp, res, out, fed)
 
 
-@numba.njit(cache=True, parallel=True)
-def _plant_parallel(width: int, x: np.ndarray, meas: np.ndarray, r: np.ndarray,
-                    w: np.ndarray, road: np.ndarray, wp: np.ndarray, rows: np.ndarray,
-                    n_sub: int, lim: float, act0: int, tail: np.ndarray, out: np.ndarray,
-                    reach: np.ndarray, fed: np.ndarray) -> None:
-    n = x.shape[0]
-    for kb in numba.prange((n + TASK - 1) // TASK):
-        _plant_range(kb * TASK, min(n, (kb + 1) * TASK), width, x, meas, r, w, road, wp,
-                     rows, n_sub, lim, act0, tail, out, reach, fed)
+def run_split(kernel: Callable[..., None], n: int, *args: object) -> None:
+    """``kernel(i0, i1, *args)`` for trucks 0 … n−1: in this thread below PARALLEL_FROM
+    trucks, else in contiguous parts (whole blocks) over ``numba.get_num_threads()`` threads
+    (``NUMBA_NUM_THREADS`` sets it), the kernel compiled with ``nogil``. The parts write
+    disjoint rows; a part's exception is raised here. Python threads rather than a numba
+    ``prange``: its compile doubled the first step's (11 s more at N = 1024) and its
+    ``workqueue`` layer is not safe to call from several threads."""
+    k = numba.get_num_threads() if n >= PARALLEL_FROM else 1
+    if k <= 1:
+        kernel(0, n, *args)
+        return
+    per_part = (n + k - 1) // k
+    size = (per_part + WIDTH - 1) // WIDTH * WIDTH  # whole blocks
+    parts = [(i, min(n, i + size)) for i in range(0, n, size)]
+    errors: list[BaseException] = []
+
+    def part(i0: int, i1: int) -> None:
+        try:
+            kernel(i0, i1, *args)
+        except BaseException as exc:  # re-raised in the caller's thread
+            errors.append(exc)
+
+    threads = [threading.Thread(target=part, args=p) for p in parts[1:]]
+    for t in threads:
+        t.start()
+    part(*parts[0])
+    for t in threads:
+        t.join()
+    if errors:
+        raise errors[0]
 
 
 def run_plant(x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
@@ -224,10 +252,5 @@ def run_plant(x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
     (the road fed last into ``fed`` (N, 6)) or empty. Writes each truck's output row to
     ``out``."""
     n = x.shape[0]
-    width = block_width(n, wp.shape[0])
-    if n >= PARALLEL_FROM:
-        _plant_parallel(width, x, meas, r, w, road, wp, rows, n_sub, lim, act0, tail, out,
-                        reach, fed)
-    else:
-        _plant_range(0, n, width, x, meas, r, w, road, wp, rows, n_sub, lim, act0, tail, out,
-                     reach, fed)
+    run_split(_plant_range, n, block_width(n, wp.shape[0]), x, meas, r, w, road, wp, rows,
+              n_sub, lim, act0, tail, out, reach, fed)

@@ -141,8 +141,7 @@ class TruckSim:
                              and not (self.lagged or self.road_linear)
                              and (own_law or (controller is None and self.unilateral)))
         self.lean = self.n >= LEAN_MIN_ENVS if lean is None else bool(lean)
-        self.completer = LeanCompleter(self.lay_c, self.spec,
-                                       np.asarray(params.vehicle.tyre_stiffness_n_per_m))
+        self.completer = LeanCompleter(self.lay_c, self.spec, self._kt)
         self._col_now = N_JET + N_WHEELS * self.n_road  # ext column of [sig(k) | 1]
         self._w_ctrl, self._w_plant = self._narrow(self.nominal)
         self.static_tyre = np.repeat(self._static(self.nominal)[None], n, axis=0)
@@ -195,7 +194,8 @@ class TruckSim:
         self._any_clipped = False
         self._make_views()
         # the single env's fast path (truck_env.core.sim_one): N = 1 with the wide product
-        # (unilateral tyres only through a controller's loop, which handles the contact)
+        # (unilateral tyres only through a compiled loop, the controller's or the core's,
+        # which handles the contact)
         fast = self.sensors is None and not self._ctrl_preview.size and \
             (not self.unilateral or self._linear_loop)
         self._loop_rows = loop_rows(self)

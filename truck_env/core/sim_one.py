@@ -99,7 +99,7 @@ class OneTruck:
         maps (after every refill; linearity: ``[x | a | e] @ W = [x | a] @ W_xa + e @ W_e``,
         equal to the one product up to the order of the sums, ~1e-16 relative)."""
         s = self.s
-        if sim.linear_loop:  # the controller's compiled loop reads the inputs as they are
+        if sim.linear_loop:  # the compiled loop (controller's or core's) reads them as they are
             return
         if sim.controller is None:
             w = sim._w_ctrl if not sim.per_truck else sim._w_ctrl[0]

@@ -32,7 +32,8 @@ if TYPE_CHECKING:
 def substeps(sim: TruckSim, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
     """n plant steps with the base controller called at each (Contract 2), each seeing
     the reading of its plant instant (the sensors' or the true measurement). Without a
-    base controller (imperfect sensors only) the action is the force itself."""
+    base controller (imperfect sensors, or unilateral tyres through the core's plant loop)
+    the action is the force itself."""
     s, lim = sim.s, sim.lim
     ctrl, sensors = sim.controller, sim.sensors
     scale = lim if ctrl is None else sim.actuator.residual_scale * lim
