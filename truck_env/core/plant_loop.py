@@ -37,8 +37,8 @@ BLOCKS_FROM = 16
 """Trucks sharing one map from which they run in blocks of WIDTH (measured on 2 cores: at 8
 trucks blocks of 1 and of 8 are about even, at 64 the wide blocks 3x faster)."""
 PARALLEL_FROM = 512
-"""Trucks from which the loops run in parts over threads (:func:`run_split`; below, a thread
-costs more than it saves: a step of 512 trucks takes ~1–2 ms, a thread's start ~0.1 ms)."""
+"""Trucks from which the loops run in parts over threads (:func:`run_split`; a thread's start
+and join cost 0.11–0.12 ms here, a control step of 512 trucks with MADRC ~1–2 ms)."""
 _ATT = I_ATTITUDE.start
 
 
