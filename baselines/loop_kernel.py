@@ -24,7 +24,15 @@ import numba
 import numpy as np
 
 from truck_env.core.checks import MAX_FORCE_SQ
-from truck_env.core.plant_loop import advance, block_width, drive, finish, load, run_split
+from truck_env.core.plant_loop import (
+    advance,
+    block_arrays,
+    block_width,
+    drive,
+    finish,
+    load,
+    run_split,
+)
 from truck_env.physics.params import N_WHEELS
 from truck_env.physics.sensors import I_RATES
 
@@ -127,16 +135,9 @@ def _law_range(i0: int, i1: int, width: int, c: np.ndarray, z: np.ndarray,
                base_out: np.ndarray, out: np.ndarray, reach: np.ndarray,
                fed: np.ndarray) -> None:
     """:func:`run_law_loop` for trucks i0 … i1−1, blocks of ``width``."""
-    if wp.shape[0] > 1 and width != 1:
-        raise ValueError("a map per truck needs blocks of one truck (block_width)")
     s = x.shape[1]
-    # the block's arrays, C-contiguous (plant_loop's helpers take ravel() views of them)
-    inp = np.zeros((wp.shape[1], width))
-    nxt = np.empty((s + 3, width))
-    res = np.empty((wp.shape[2], width))
-    zb, db, yb = np.empty((N_Z, width)), np.empty((3, width)), np.empty((3, width))
-    vb = np.empty((3, width))
-    fb, rb = np.empty((N_WHEELS, width)), np.empty((N_WHEELS, width))
+    inp, nxt, res, yb, rb, fb = block_arrays(wp, s, width)
+    zb, db, vb = np.empty((N_Z, width)), np.empty((3, width)), np.empty((3, width))
     flagged = np.zeros(width, dtype=np.bool_)
     u = inp[rows[0]:rows[0] + N_WHEELS]  # the applied forces: the law's reading, the plant's
 

@@ -180,20 +180,26 @@ def finish(i0: int, nb: int, m: np.ndarray, rows: np.ndarray, fb: np.ndarray,
                 fed[i0 + t, a] = inp[rr + a, t]
 
 
+@numba.njit(cache=True)
+def block_arrays(wp: np.ndarray, s: int, width: int) -> tuple[np.ndarray, ...]:
+    """A block's arrays for ``width`` trucks, C-contiguous (a block of one truck's ravel()
+    is then a view): the map's input, x⁺ with the attitude, the output row, the attitude
+    reading, the residual and the base force (zero)."""
+    if wp.shape[0] > 1 and width != 1:
+        raise ValueError("a map per truck needs blocks of one truck (block_width)")
+    return (np.zeros((wp.shape[1], width)), np.empty((s + 3, width)),
+            np.empty((wp.shape[2], width)), np.empty((3, width)),
+            np.empty((N_WHEELS, width)), np.zeros((N_WHEELS, width)))
+
+
 @numba.njit(cache=True, nogil=True)
 def _plant_range(i0: int, i1: int, width: int, x: np.ndarray, meas: np.ndarray,
                  r: np.ndarray, w: np.ndarray, road: np.ndarray, wp: np.ndarray,
                  rows: np.ndarray, n_sub: int, lim: float, act0: int, tail: np.ndarray,
                  out: np.ndarray, reach: np.ndarray, fed: np.ndarray) -> None:
     """:func:`run_plant` for trucks i0 … i1−1, blocks of ``width``."""
-    if wp.shape[0] > 1 and width != 1:
-        raise ValueError("a map per truck needs blocks of one truck (block_width)")
     s = x.shape[1]
-    # the block's arrays, C-contiguous: a block of one truck's ravel() is a view of them
-    inp = np.zeros((wp.shape[1], width))
-    nxt = np.empty((s + 3, width))
-    res = np.empty((wp.shape[2], width))
-    yb, rb, fb = np.empty((3, width)), np.empty((N_WHEELS, width)), np.zeros((N_WHEELS, width))
+    inp, nxt, res, yb, rb, fb = block_arrays(wp, s, width)
     for j0 in range(i0, i1, width):
         nb = min(width, i1 - j0)
         m = wp[j0] if wp.shape[0] > 1 else wp[0]
