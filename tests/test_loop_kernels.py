@@ -140,3 +140,14 @@ def test_the_plant_loop_gives_the_same_bits_in_blocks_of_any_width(n_envs: int,
         for res in results[1:]:
             for got, want in zip(res, results[0], strict=True):
                 np.testing.assert_array_equal(got, want)
+
+
+def test_blocks_wider_than_one_truck_refuse_a_map_per_truck() -> None:
+    """A block holds one map entry for all its trucks: with a map per truck only blocks of
+    one are right, and a wider block raises (also from a thread of run_split)."""
+    _, plant = _loop_args(PARALLEL_FROM + 7, False)
+    plant[5] = np.repeat(plant[5], PARALLEL_FROM + 7, axis=0)  # one map per truck
+    with pytest.raises(ValueError, match="blocks of one truck"):
+        _plant_range(0, PARALLEL_FROM + 7, WIDTH, *_copies(plant))
+    with pytest.raises(ValueError, match="blocks of one truck"):
+        run_split(_plant_range, PARALLEL_FROM + 7, WIDTH, *_copies(plant))
