@@ -43,6 +43,7 @@ from .physics.spray import (
     reaction_direction,
 )
 from .physics.validation import _check_range
+from .render_geometry import arrow_polygon, box, rotate_in_view
 from .render_snapshot import check_snapshot
 from .render_text import GlyphAtlas
 
@@ -75,43 +76,10 @@ _BOOM, _JET, _REF = "#6b6f76", "#1565c0", "#7f7f7f"
 _PUSH, _PULL, _IDLE = (1.0, 0.62, 0.0), (0.0, 0.75, 1.0), (0.85, 0.85, 0.85)
 
 
-def _rotate(u: np.ndarray, v: np.ndarray, angle_rad: float,
-            sign: float) -> tuple[np.ndarray, np.ndarray]:
-    """Rotate body-frame in-plane coordinates (u horizontal, v = z) into the view.
-
-    Side view: u = x, pitch about +y gives u' = c·x + s·z, z' = −s·x + c·z (``sign=+1``: the
-    nose, x > 0, goes down for θ > 0). Rear view: u = y, roll about +x gives y' = c·y − s·z,
-    z' = s·y + c·z (``sign=−1``: the left side, y > 0, goes up for φ > 0).
-    """
-    c, s = math.cos(angle_rad), math.sin(angle_rad)
-    return c * u + sign * s * v, -sign * s * u + c * v
-
-
-def _box(u0: float, u1: float, z0: float, z1: float) -> np.ndarray:
-    """Corners (4, 2) of an axis-aligned rectangle [m]."""
-    return np.array([(u0, z0), (u1, z0), (u1, z1), (u0, z1)])
-
-
 def _strut_colour(force_n: float) -> tuple[float, ...]:
     frac = min(abs(force_n) / ACTUATOR_FULL_COLOUR_N, 1.0)
     end = _PUSH if force_n > 0.0 else _PULL
     return tuple(i + frac * (e - i) for i, e in zip(_IDLE, end, strict=True))
-
-
-def _arrow_polygon(x0: float, z0: float, dx: float, dz: float,
-                   width_m: float) -> np.ndarray:
-    """Closed arrow outline (7, 2) from (x0, z0) to (x0+dx, z0+dz) [m]."""
-    length = math.hypot(dx, dz)
-    ex, ez = dx / length, dz / length
-    nx, nz = -ez, ex
-    head = min(0.35 * length, 5.0 * width_m)
-    hw, sw = 1.8 * width_m, 0.5 * width_m
-    bx, bz = x0 + dx - head * ex, z0 + dz - head * ez
-    return np.array([
-        (x0 + sw * nx, z0 + sw * nz), (bx + sw * nx, bz + sw * nz), (bx + hw * nx, bz + hw * nz),
-        (x0 + dx, z0 + dz), (bx - hw * nx, bz - hw * nz), (bx - sw * nx, bz - sw * nz),
-        (x0 - sw * nx, z0 - sw * nz),
-    ])
 
 
 class TruckRenderer:
@@ -153,11 +121,11 @@ class TruckRenderer:
         self._jet_m_per_n = JET_ARROW_REF_LENGTH_M / float(jet_reaction_force_n(
             JET_ARROW_REF_FLOW_LPS, b.outlet_area_m2, params.water.density_kg_m3))
         x_front, x_rear = v.front_axle_m + FRONT_OVERHANG_M, -(v.rear_axle_m + REAR_OVERHANG_M)
-        self._side_body = _box(x_rear, x_front, BODY_BOTTOM_M, BODY_TOP_M)
+        self._side_body = box(x_rear, x_front, BODY_BOTTOM_M, BODY_TOP_M)
         # Cab window near the front top: marks where the front is at a glance.
-        self._side_glass = _box(x_front - 1.1, x_front - 0.12, BODY_TOP_M - 0.9, BODY_TOP_M - 0.2)
+        self._side_glass = box(x_front - 1.1, x_front - 0.12, BODY_TOP_M - 0.9, BODY_TOP_M - 0.2)
         hw = 0.5 * BODY_WIDTH_M
-        self._rear_body = _box(-hw, hw, BODY_BOTTOM_M, BODY_TOP_M)
+        self._rear_body = box(-hw, hw, BODY_BOTTOM_M, BODY_TOP_M)
         self.fig = Figure(figsize=(self.width / _DPI, self.height / _DPI), dpi=_DPI,
                           facecolor="white")
         self.canvas = FigureCanvasAgg(self.fig)
@@ -348,7 +316,7 @@ class TruckRenderer:
                                              self._x_lim))
 
         def to_view(x: Any, z: Any) -> tuple[np.ndarray, np.ndarray]:
-            xr, zr = _rotate(np.asarray(x, float), np.asarray(z, float), pitch, 1.0)
+            xr, zr = rotate_in_view(np.asarray(x, float), np.asarray(z, float), pitch, 1.0)
             return xr, zr + cg_z
 
         a["side_body"].set_xy(np.column_stack(to_view(*self._side_body.T)))
@@ -366,7 +334,7 @@ class TruckRenderer:
         (hinge_x, nozzle_x), (hinge_z, nozzle_z) = to_view(
             [hinge_position_m(b)[0], nozzle[0]], [b.hinge_height_m, nozzle[2]])
         self._draw_boom("side", hinge_x, hinge_z, nozzle_x, nozzle_z,
-                        _rotate(np.asarray(water[0]), np.asarray(water[2]), pitch, 1.0),
+                        rotate_in_view(np.asarray(water[0]), np.asarray(water[2]), pitch, 1.0),
                         jet_len)
 
     def _draw_rear(self, s: dict[str, Any], roll: float, cg_z: float, nozzle: np.ndarray,
@@ -382,7 +350,7 @@ class TruckRenderer:
                                              self._u_lim))
 
         def to_view(y: Any, z: Any) -> tuple[np.ndarray, np.ndarray]:
-            yr, zr = _rotate(np.asarray(y, float), np.asarray(z, float), roll, -1.0)
+            yr, zr = rotate_in_view(np.asarray(y, float), np.asarray(z, float), roll, -1.0)
             return -yr, zr + cg_z
 
         a["rear_body"].set_xy(np.column_stack(to_view(*self._rear_body.T)))
@@ -395,7 +363,7 @@ class TruckRenderer:
             strut.set_color(_strut_colour(s["actuator_force_n"][i]))
         (hinge_u, nozzle_u), (hinge_z, nozzle_z) = to_view([0.0, nozzle[1]],
                                                            [b.hinge_height_m, nozzle[2]])
-        wy, wz = _rotate(np.asarray(water[1]), np.asarray(water[2]), roll, -1.0)
+        wy, wz = rotate_in_view(np.asarray(water[1]), np.asarray(water[2]), roll, -1.0)
         self._draw_boom("rear", hinge_u, hinge_z, nozzle_u, nozzle_z, (-wy, wz), jet_len)
 
     def _draw_boom(self, view: str, u0: float, z0: float, u1: float, z1: float,
@@ -410,5 +378,5 @@ class TruckRenderer:
         visible = math.hypot(du, dz) > 3.0 * self._px_m
         jet.set_visible(visible)
         if visible:
-            jet.set_xy(_arrow_polygon(u1, z1, du, dz, 3.0 * self._px_m))
+            jet.set_xy(arrow_polygon(u1, z1, du, dz, 3.0 * self._px_m))
 
