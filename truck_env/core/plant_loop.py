@@ -34,8 +34,9 @@ WIDTH = 32
 working set stays in L1; with the wide one (16–127 trucks: 46 + 21 + 104 output rows, ~43 kB)
 its output rows spill to L2."""
 BLOCKS_FROM = 16
-"""Trucks sharing one map from which they run in blocks of WIDTH (measured on 2 cores: at 8
-trucks blocks of 1 and of 8 are about even, at 64 the wide blocks 3x faster)."""
+"""Trucks sharing one map from which they run in blocks of WIDTH (measured with MADRC on this
+machine: at 8 trucks blocks of 1 and of 8 about even, 4.3 against 4.8 µs per truck and
+control step; at 64 blocks of 32 1.7–1.9x faster)."""
 PARALLEL_FROM = 512
 """Trucks from which the loops run in parts over threads (:func:`run_split`; a thread's start
 and join cost 0.11–0.12 ms here, a control step of 512 trucks with MADRC ~1–2 ms)."""
