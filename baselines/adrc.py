@@ -50,7 +50,7 @@ from typing import Any
 
 import numpy as np
 
-from truck_env.physics.params import TruckParams
+from truck_env.physics.params import N_WHEELS, TruckParams
 from truck_env.physics.plant import body_inertias, hinge_kinematics
 from truck_env.physics.sensors import I_ACTUATOR, I_ATTITUDE, I_JET_FORCE, I_POSE, I_RATES
 from truck_env.physics.spray import BoomPose, jet_acceleration_gain
@@ -59,7 +59,7 @@ from .adrc_floats import N_FLOAT_CONSTANTS, float_constants, float_step
 from .base import Controller, PoseCache, matmul_rows
 from .fal import fal
 from .gains import LinearADRCGains, NonlinearADRCGains
-from .loop_kernel import run_law_loop
+from .loop_kernel import N_Z, run_law_loop
 
 DESIGN_MODELS = ("plant", "conventional")
 
@@ -179,16 +179,22 @@ class ADRCController(Controller):
         self._kernel_consts: np.ndarray | None = None  # run_linear_loop's, made at first use
         self._loop_work: tuple[np.ndarray, ...] = ()
         if self._fast:
-            self._init_floats(k)
+            self._init_floats()
         else:
             self._init_arrays(k)
         self.reset()
 
-    def _init_floats(self, k: tuple) -> None:
-        """The float backend (:mod:`baselines.adrc_floats`): its constants for these gains."""
+    def _float_constants(self) -> tuple[tuple[float, ...], ...]:
+        """:func:`baselines.adrc_floats.float_constants` for these gains (the float backend's
+        and, flattened, the compiled loop's)."""
+        k = _channel_constants(self.gains)
         ch = [tuple(float(np.broadcast_to(c, 3)[i]) for c in k) for i in range(3)]
-        self._consts = float_constants(self.B, self.T, ch, self.dt_s)
-        self._out = np.zeros((1, 6))  # returned by every call (see compute)
+        return float_constants(self.B, self.T, ch, self.dt_s)
+
+    def _init_floats(self) -> None:
+        """The float backend (:mod:`baselines.adrc_floats`): its constants for these gains."""
+        self._consts = self._float_constants()
+        self._out = np.zeros((1, N_WHEELS))  # returned by every call (see compute)
 
     def _init_arrays(self, k: tuple) -> None:
         """Constants and work buffers of the batched backend, all (3, n_envs) C-contiguous:
@@ -235,17 +241,14 @@ class ADRCController(Controller):
         same array from every call, overwritten by the next)."""
         n = self.n_envs
         if self._kernel_consts is None:
-            k = _channel_constants(self.gains)
-            ch = [tuple(float(np.broadcast_to(c, 3)[i]) for c in k) for i in range(3)]
             self._kernel_consts = np.concatenate(
-                [np.asarray(p, dtype=float) for p in float_constants(self.B, self.T, ch,
-                                                                      self.dt_s)])
+                [np.asarray(p, dtype=float) for p in self._float_constants()])
             if self._kernel_consts.size != N_FLOAT_CONSTANTS:  # the layout the loop indexes
                 raise ValueError(f"{self.name}: {self._kernel_consts.size} float constants, "
                                  f"the compiled loop reads {N_FLOAT_CONSTANTS}")
             # its state, start flags, jet terms and forces, reused by every call
-            self._loop_work = (np.zeros((n, 9)), np.zeros(n, dtype=bool), np.zeros((n, 3)),
-                               np.zeros((n, 6)))
+            self._loop_work = (np.zeros((n, N_Z)), np.zeros(n, dtype=bool), np.zeros((n, 3)),
+                               np.zeros((n, N_WHEELS)))
         z, start, d, base = self._loop_work
         if self._fast:  # the float backend's state and, for MADRC, F_l·H on floats
             z[0] = self._zf
