@@ -6,9 +6,8 @@ no physics of its own:
 
 * plant + actuator lag + sensors + tyre loads + reward features + limit margins: ONE fused
   matrix product per control step (:mod:`truck_env.core.fused`), or one per plant step when a base
-  controller runs at the plant rate (Contract 2); from ``LEAN_MIN_ENVS`` trucks on, the product
-  keeps only the state and linear-measurement columns and :mod:`truck_env.core.lean` fills in the
-  rest with array operations (fewer flops at large N);
+  controller runs at the plant rate (Contract 2); from ``LEAN_MIN_ENVS`` trucks on only the
+  state and linear-measurement columns, :mod:`truck_env.core.lean` completing the row;
 * road heights under the wheels (:mod:`truck_env.physics.roads`) on the plant-step grid, the flow
   and pose profiles and the jet's generalised force (:mod:`truck_env.physics.spray`) on the
   control-step grid, precomputed for all trucks together (:mod:`truck_env.core.refill`) in chunks of
