@@ -95,12 +95,14 @@ def test_compiled_loop_equals_the_plant_rate_path(base: str, scenario: str) -> N
     {"force_limit_n": 8000.0},
     {"scenario": "monitor_sweep"},
     {"n_envs": 5, "randomization": {}},
+    {"road_sampling": "control_linear"},
+    {"road_sampling": "control_linear", "n_envs": 40},
 ])
 def test_compiled_loop_equals_the_plant_rate_path_in_other_configurations(kwargs: dict
                                                                            ) -> None:
     """Across refills (chunk of 7) and resets, with per-truck maps (randomisation),
-    saturating forces, a moving pose (MADRC's F_l·H changes from step to step) and a small
-    vector env."""
+    saturating forces, a moving pose (MADRC's F_l·H changes from step to step), a small
+    vector env and the control-linear road (alone and in blocks)."""
     looped = _rollout("madrc", True, steps=80, seeds=(1, 2), **kwargs)
     plain = _rollout("madrc", False, steps=80, seeds=(1, 2), **kwargs)
     assert _rel(looped, plain) < 1e-9
@@ -108,13 +110,11 @@ def test_compiled_loop_equals_the_plant_rate_path_in_other_configurations(kwargs
 
 @pytest.mark.parametrize("kwargs", [
     {"actuator_lag_s": 0.02},
-    {"road_sampling": "control_linear"},
     {"sensors": "realistic"},
 ])
 def test_configurations_outside_the_loop_take_the_plant_rate_path(kwargs: dict) -> None:
-    """The loop reads the applied force as the command, the road at every plant step and
-    exact readings: servo lag, the control-linear road and sensor errors are the plain
-    path's."""
+    """The loop reads the applied force as the command and exact readings: servo lag and
+    sensor errors are the plain path's."""
     env = gym.make("FireTruckAttitude-v0", base_controller="madrc", **kwargs)
     assert not env.unwrapped.sim.linear_loop
 

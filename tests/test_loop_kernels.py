@@ -19,7 +19,13 @@ from baselines.loop_kernel import (
     _start_block,
 )
 from truck_env.core.fused import N_SIG
-from truck_env.core.plant_loop import PARALLEL_FROM, WIDTH, _plant_range, run_split
+from truck_env.core.plant_loop import (
+    PARALLEL_FROM,
+    WIDTH,
+    _plant_range,
+    linear_road,
+    run_split,
+)
 from truck_env.physics.params import N_WHEELS
 from truck_env.physics.plant import N_JET
 from truck_env.physics.sensors import I_ACTUATOR, I_ATTITUDE, I_RATES, N_MEAS
@@ -151,3 +157,18 @@ def test_blocks_wider_than_one_truck_refuse_a_map_per_truck() -> None:
         _plant_range(0, PARALLEL_FROM + 7, WIDTH, *_copies(plant))
     with pytest.raises(ValueError, match="blocks of one truck"):
         run_split(_plant_range, PARALLEL_FROM + 7, WIDTH, *_copies(plant))
+
+
+def test_the_compiled_control_linear_road_is_the_plant_rate_paths() -> None:
+    """linear_road's (1 − j/n)·z0 + (j/n)·z1 gives the bits of sim_plant.substeps' numpy
+    expression at every plant step (the loop and the plain path see the same road)."""
+    rng = np.random.default_rng(3)
+    z0, z1 = rng.normal(0.0, 0.05, (2, 7, N_WHEELS))
+    n_sub = 10
+    road = np.empty((7, N_WHEELS * n_sub))
+    linear_road(z0, z1, n_sub, road)
+    for j in range(n_sub):
+        wj = j / n_sub
+        expected = (1.0 - wj) * z0 + wj * z1
+        assert np.array_equal(road[:, N_WHEELS * j:N_WHEELS * (j + 1)], expected)
+    assert np.array_equal(road[:, :N_WHEELS], z0)  # j = 0: the boundary sample itself

@@ -92,6 +92,17 @@ def load(i0: int, nb: int, x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np
 
 
 @numba.njit(cache=True)
+def linear_road(z0: np.ndarray, z1: np.ndarray, n_sub: int, road: np.ndarray) -> None:
+    """``road`` (N, 6·n_sub) [m]: plant step j's road (1 − j/n)·z0 + (j/n)·z1 between the
+    control-step boundary samples z0, z1 (N, 6) (``road_sampling="control_linear"``)."""
+    for i in range(z0.shape[0]):
+        for j in range(n_sub):
+            wj = j / n_sub
+            for a in range(N_WHEELS):
+                road[i, N_WHEELS * j + a] = (1.0 - wj) * z0[i, a] + wj * z1[i, a]
+
+
+@numba.njit(cache=True)
 def drive(j: int, i0: int, nb: int, fb: np.ndarray, rb: np.ndarray, lim: float,
           road: np.ndarray, reach: np.ndarray, rows: np.ndarray, inp: np.ndarray) -> None:
     """Plant step j's inputs: u = sat(base ``fb`` + residual ``rb``) and the road (with

@@ -22,7 +22,7 @@ from ..physics.tyre_contact import effective_road_m
 from .checks import MAX_FORCE_SQ, checked_forces, non_finite_forces
 from .contact import contact_outputs
 from .fused import N_SIG
-from .plant_loop import run_plant
+from .plant_loop import linear_road, run_plant
 from .refill import preview_heights
 
 if TYPE_CHECKING:
@@ -73,7 +73,7 @@ def substeps(sim: TruckSim, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
         np.minimum(u, lim, out=u)
         np.maximum(u, -lim, out=u)
         if sim.road_linear:  # z_k + (j/n)(z_{k+1} − z_k), as fused.linear_road_fold
-            wj = j / sim.n_sub
+            wj = j / sim.n_sub  # (the same operations as loop_step's plant_rate_road)
             road = (1.0 - wj) * ext[:, sim._sl_road0_ext] + wj * ext[:, sim._sl_road_ext]
         else:
             road = ext[:, N_JET + N_WHEELS * j:N_JET + N_WHEELS * (j + 1)]
@@ -111,7 +111,7 @@ def loop_step(sim: TruckSim, residual: np.ndarray, ext: np.ndarray) -> np.ndarra
     (:mod:`truck_env.core.contact`)."""
     w_plant = sim._w_plant if sim._w_plant.ndim == 3 else sim._w_plant[None]
     out = np.empty((sim.n, w_plant.shape[2]))
-    road = ext[:, N_JET:N_JET + N_WHEELS * sim.n_sub]
+    road = plant_rate_road(sim, ext)
     # unilateral tyres: each truck's static tyre deflection δ0 [m], and the road fed last
     reach = sim.static_tyre / sim._kt if sim.unilateral else _NO_REACH
     fed = np.empty((sim.n, N_WHEELS)) if sim.unilateral else _NO_REACH
@@ -137,6 +137,18 @@ def loop_step(sim: TruckSim, residual: np.ndarray, ext: np.ndarray) -> np.ndarra
     if sim.unilateral:
         contact_outputs(sim, out, true_road, fed)
     return out
+
+
+def plant_rate_road(sim: TruckSim, ext: np.ndarray) -> np.ndarray:
+    """(N, 6·n) the road at each plant step of this control step [m]: the exact samples, or
+    with ``road_sampling="control_linear"`` the line from z_k to z_{k+1}
+    (:func:`truck_env.core.plant_loop.linear_road`: the same operations as :func:`substeps`,
+    so the loop and the plant-rate path see the same bits)."""
+    if not sim.road_linear:
+        return ext[:, N_JET:N_JET + N_WHEELS * sim.n_sub]
+    road = np.empty((sim.n, N_WHEELS * sim.n_sub))
+    linear_road(ext[:, sim._sl_road0_ext], ext[:, sim._sl_road_ext], sim.n_sub, road)
+    return road
 
 
 _NO_REACH = np.zeros((0, N_WHEELS))
