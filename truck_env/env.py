@@ -127,8 +127,8 @@ class FireTruckAttitudeEnv(gym.Env):
         if max(values) > 1.0 or min(values) < -1.0:
             n_clip = sum(1 for x in values if x > 1.0 or x < -1.0)
         if sim.one is not None:
-            v = step_one(sim, a, n_clip)
-            info = self._info(v)
+            step_one(sim, a, n_clip)
+            info = self._info()
             reward = sim._last_terms[-1]
         else:
             sim.step(np.asarray(a, dtype=np.float64)[None], clipped=n_clip > 0)
@@ -140,8 +140,8 @@ class FireTruckAttitudeEnv(gym.Env):
         truncated = code == 0 and sim.t - self._k0 >= self._n_steps
         return sim.obs[0].copy(), reward, code > 0, truncated, info
 
-    def _info(self, v: list[float] | None = None) -> dict[str, Any]:
-        info = info_one(self.sim, v) if self.sim.one is not None else self.sim.info_one(0)
+    def _info(self) -> dict[str, Any]:
+        info = info_one(self.sim) if self.sim.one is not None else self.sim.info_one(0)
         info["scenario"] = self._spec.scenario
         info["road_seed"] = self._spec.road_seed
         return info

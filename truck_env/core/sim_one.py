@@ -36,6 +36,7 @@ from ..physics.sensors import (
 )
 from .checks import MAX_FORCE_SQ, checked_forces, non_finite_forces, non_finite_state
 from .fused import N_SIG
+from .one_row import fold_row, row_terms
 from .sim_plant import loop_step
 from .termination import TERMINATIONS
 
@@ -57,8 +58,10 @@ class OneTruck:
         # Python ints of the last step / reset (cheaper than reading the numpy arrays)
         self.k0, self.n_clip, self.code = 0, 0, 0
         self.sl_margin = lay.margin
-        w = sim.spec.reward.weights.tolist()
-        self.weights = [-x for x in w]
+        # no controller and no compiled loop: the control map's one product (fold_row)
+        self.folds = sim.controller is None and not sim.linear_loop
+        self.neg_w = -sim.spec.reward.weights  # reward = Σ neg_w · term
+        self.terms = np.zeros(len(self.neg_w) + 1)  # row_terms' output (reused)
         self.summed: np.ndarray | None = None  # cache of _summed_plant_map
         # the exogenous part of the maps (road, jet, pose: known in advance), multiplied out
         # once per refill for the whole chunk (prefold), so that a step multiplies only by
@@ -69,7 +72,6 @@ class OneTruck:
         self.w_xb: np.ndarray | None = None      # summed plant map rows [x | base]
         self.w_xub: np.ndarray | None = None     # plain plant map rows [x | u | base]
         self.w_u: np.ndarray | None = None       # plant map rows [u] (the residual's part)
-        self.inp = np.zeros(self.s + N_WHEELS)   # [x | a] of the control map (reused)
         self.inp_xub = np.zeros(self.s + 2 * N_WHEELS)  # [x | u | base] of the plain map
         self.width = self.s + N_MEAS  # [x⁺ | meas]: what an intermediate plant step yields
         self.rows = (np.zeros(self.width), np.zeros(self.width))  # substeps_one's work rows
@@ -136,22 +138,11 @@ class OneTruck:
             tail = tail_next if j == n - 1 else tail_now
             np.matmul(np.hstack((ext[:, :N_JET], roads[j], tail)), w_ext, out=pre[slot0:, j])
 
-    def terms(self, v: list[float]) -> list[float]:
-        """[5 reward terms | reward] from the output row as a list (reward.py)."""
-        f0 = self.feat0
-        h, p, r, u1, u2, u3, u4, u5, u6, s1, s2, s3, s4, s5, s6 = v[f0:f0 + 15]
-        t = [h * h, p * p, r * r,
-             (u1 * u1 + u2 * u2 + u3 * u3 + u4 * u4 + u5 * u5 + u6 * u6) / 6.0,
-             (s1 * s1 + s2 * s2 + s3 * s3 + s4 * s4 + s5 * s5 + s6 * s6) / 6.0]
-        w = self.weights
-        t.append(w[0] * t[0] + w[1] * t[1] + w[2] * t[2] + w[3] * t[3] + w[4] * t[4])
-        return t
 
 
-def step_one(sim: TruckSim, action: Any, n_clip: int) -> list[float]:
+def step_one(sim: TruckSim, action: Any, n_clip: int) -> None:
     """Advance the single truck one control step; ``action`` (6,) finite, ``n_clip`` the
-    number of its entries outside [-1, 1] (then it is clipped here). Returns the output row
-    as a list (for :func:`info_one`)."""
+    number of its entries outside [-1, 1] (then it is clipped here)."""
     one = sim.one
     if sim.p == sim.k_chunk:
         sim._fill_many(_ZERO, 0, sim.k)
@@ -160,12 +151,8 @@ def step_one(sim: TruckSim, action: Any, n_clip: int) -> list[float]:
     if n_clip:
         action = np.clip(action, -1.0, 1.0)
     sim.n_clipped[0] = n_clip
-    if sim.controller is None and not sim.linear_loop:
-        inp = one.inp
-        inp[:one.s] = sim.out[0, :one.s]
-        inp[one.s:] = action
-        full = inp.dot(one.w_xa)  # the method: ~1 µs less call overhead than @ at this size
-        np.add(full, one.pre[p], out=full)
+    if one.folds:
+        full = fold_row(sim.out[0], one.s, action, one.w_xa, one.pre[p])
         out = full[:one.n_out]
     else:
         a = np.asarray(action, dtype=np.float64)
@@ -175,16 +162,15 @@ def step_one(sim: TruckSim, action: Any, n_clip: int) -> list[float]:
             out = loop_step(sim, scale * a[None], sim.ext_buf[p])[0]
         else:
             out = substeps_one(sim, a)
-    sim.out = out[None]
-    v = out.tolist()
-    out2 = sim.out
+    sim.out = out2 = out[None]
+    top = row_terms(out, one.feat0, one.neg_w, one.sl_margin.start, one.terms)
     # the single env's terms live in sim._last_terms (a list: a numpy row costs ~1 µs here);
     # sim.terms is the batched path's and is written at resets only
-    sim._last_terms = t = one.terms(v)
+    sim._last_terms = t = one.terms.tolist()
     if not math.isfinite(t[-1]):  # a non-finite state reaches the reward's features
         raise non_finite_state(_ZERO, f"at env step {sim.t}")
     one.n_clip = n_clip
-    if max(v[one.sl_margin]) >= 0.0:
+    if top >= 0.0:
         sim._codes(out2[:, one.sl_margin])
         sim._any_code = True
         one.code = int(sim.code[0])
@@ -195,7 +181,7 @@ def step_one(sim: TruckSim, action: Any, n_clip: int) -> list[float]:
         one.code = 0
     sim.t += 1
     sim.p = p + 1
-    if sim.controller is None and not sim.linear_loop:
+    if one.folds:
         sim._obs_meas[0] = full[one.n_out:]
     else:
         np.divide(out[sim._sl_meas], MEAS_SCALE, out=sim._obs_meas[0])
@@ -203,7 +189,6 @@ def step_one(sim: TruckSim, action: Any, n_clip: int) -> list[float]:
         np.divide(out[sim._sl_base], sim.lim, out=sim._obs_base[0])
     if sim.prev_buf is not None:
         np.divide(sim.prev_buf[p, 0], sim.obs_config.preview_scale_m, out=sim._obs_prev[0])
-    return v
 
 
 def _summed_plant_map(sim: TruckSim) -> np.ndarray:
@@ -289,27 +274,26 @@ def substeps_one(sim: TruckSim, a: np.ndarray) -> np.ndarray:
     raise AssertionError("unreachable: the last plant step returns")
 
 
-def info_one(sim: TruckSim, v: list[float] | None = None) -> dict[str, Any]:
+def info_one(sim: TruckSim) -> dict[str, Any]:
     """Contract 4 for the single truck: Python floats and (6,)/(4,) arrays, views of one
     fresh copy of the output row (so a caller writing into them changes nothing else)."""
     one = sim.one
     row = sim.out[0].copy()
-    if v is None:  # after a reset
-        v = row.tolist()
-    t = sim._last_terms
     m0, sl = one.m0, one.sl
+    v = row[m0:m0 + N_MEAS].tolist()  # the measurement's floats
+    t = sim._last_terms
     return {
         "time_s": (sim.t - one.k0) * sim.control_dt,
-        "heave_m": v[m0], "pitch_rad": v[m0 + 1], "roll_rad": v[m0 + 2],
-        "heave_rate_m_s": v[m0 + 3], "pitch_rate_rad_s": v[m0 + 4],
-        "roll_rate_rad_s": v[m0 + 5], "vertical_acc_m_s2": v[m0 + I_VERT_ACC],
+        "heave_m": v[0], "pitch_rad": v[1], "roll_rad": v[2],
+        "heave_rate_m_s": v[3], "pitch_rate_rad_s": v[4],
+        "roll_rate_rad_s": v[5], "vertical_acc_m_s2": v[I_VERT_ACC],
         "actuator_force_n": row[sl["actuator_force_n"]],
         "base_force_n": row[sl["base_force_n"]],
         "stroke_m": row[sl["stroke_m"]],
         "stroke_rate_m_s": row[sl["stroke_rate_m_s"]],
         "tyre_force_n": row[sl["tyre_force_n"]],
         "road_height_m": row[sl["road_height_m"]],
-        "jet_force_n": v[m0 + I_JET_FORCE], "flow_lps": v[m0 + I_FLOW],
+        "jet_force_n": v[I_JET_FORCE], "flow_lps": v[I_FLOW],
         "pose_rad": row[sl["pose_rad"]], "n_clipped": one.n_clip,
         "reward_terms": {"heave": t[0], "pitch": t[1], "roll": t[2], "effort": t[3],
                          "stroke": t[4]},

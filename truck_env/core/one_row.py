@@ -1,0 +1,60 @@
+"""Compiled pieces of the single env's step (:mod:`truck_env.core.sim_one`).
+
+At N = 1 a numpy call costs ~1 µs, more than its arithmetic: the fold's product of one row
+with its precomputed exogenous part, and the reward terms with the limit check, run as one
+compiled call each (numba). They evaluate the same expressions as the batched path
+(:meth:`truck_env.core.sim.TruckSim.step`), the sums in another order (~1e-16 relative).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from ..physics.params import N_WHEELS
+
+
+@numba.njit(cache=True)
+def fold_row(x: np.ndarray, s: int, a: np.ndarray, w_xa: np.ndarray,
+             pre: np.ndarray) -> np.ndarray:
+    """``[x[:s] | a] @ w_xa + pre``: a fresh (n_cols,) row, the control map's outputs of one
+    truck for the state ``x[:s]`` and the action ``a`` (6,), its exogenous part ``pre``
+    (n_cols,) multiplied out in advance (:meth:`truck_env.core.sim_one.OneTruck.prefold`)."""
+    n_cols = w_xa.shape[1]
+    full = np.zeros(n_cols)
+    for b in range(s):  # over a contiguous map row: vector instructions
+        xb = x[b]
+        for c in range(n_cols):
+            full[c] += w_xa[b, c] * xb
+    for b in range(N_WHEELS):
+        ab = np.float64(a[b])
+        for c in range(n_cols):
+            full[c] += w_xa[s + b, c] * ab
+    for c in range(n_cols):
+        full[c] += pre[c]
+    return full
+
+
+@numba.njit(cache=True)
+def row_terms(row: np.ndarray, f0: int, neg_w: np.ndarray, m0: int,
+              terms: np.ndarray) -> float:
+    """The reward's terms of one output row into ``terms`` (6,) [heave, pitch, roll, effort,
+    stroke | reward] (:mod:`truck_env.core.reward`: the squares of the 15 features from column
+    f0, the means over the struts, the reward = Σ ``neg_w`` · term); returns the largest limit
+    margin, columns m0 to the row's end (< 0 while every limit holds)."""
+    h, p, r = row[f0], row[f0 + 1], row[f0 + 2]
+    effort, stroke = 0.0, 0.0
+    for i in range(N_WHEELS):
+        u, st = row[f0 + 3 + i], row[f0 + 3 + N_WHEELS + i]
+        effort += u * u
+        stroke += st * st
+    terms[0], terms[1], terms[2] = h * h, p * p, r * r
+    terms[3], terms[4] = effort / N_WHEELS, stroke / N_WHEELS
+    reward = 0.0
+    for k in range(5):
+        reward += neg_w[k] * terms[k]
+    terms[5] = reward
+    top = -np.inf
+    for c in range(m0, row.shape[0]):
+        top = max(top, row[c])
+    return top
