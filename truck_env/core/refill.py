@@ -22,8 +22,10 @@ import numba
 import numpy as np
 
 from ..physics.params import N_WHEELS, VehicleParams
+from ..physics.plant import N_JET
 from ..physics.roads import FlatRoad, wheel_distances_m, wheel_road_heights_m
 from ..physics.spray import BoomPose, jet_lever_arms, jet_reaction_force_n
+from .plant_loop import run_split
 
 BLOCK_SAMPLES = 65_536
 """Road samples interpolated per block (~0.5 MB per temporary: stays in cache)."""
@@ -120,21 +122,22 @@ class RoadBank:
         width = self.tracks.shape[2]
         base = np.tile(((idx[:, None] * 2 + _TRACK_OF_WHEEL[None]) * width).astype(np.int64),
                        (1, n_sub))  # (I, n·6): flat index of each sample's track start
-        _interpolate(np.ascontiguousarray(c), pat, base, (self.npts[idx] - 2).astype(np.int64),
-                     self.tracks.reshape(-1), out)
+        run_split(_interpolate, len(idx), np.ascontiguousarray(c), pat, base,
+                  (self.npts[idx] - 2).astype(np.int64), self.tracks.reshape(-1), out)
 
 
-@numba.njit(cache=True)
-def _interpolate(c: np.ndarray, pat: np.ndarray, base: np.ndarray, top: np.ndarray,
-                 data: np.ndarray, out: np.ndarray) -> None:
-    """``out[k, i, q]``: track ``data`` linear between grid points at the fractional index
-    ``u = c[k, i] + pat[i, q]`` (cell ``min(floor u, top[i])`` from ``base[i, q]``), with
-    the operations of :meth:`RoadBank.heights` (``h0·(1 − f) + f·h1``). A truck's steps one
-    after another, so its few grid cells stay in cache (all trucks' grids, ~150 MB at
-    N = 4096, do not): 5x numpy's blocked passes over temporaries (measured)."""
-    m, n = c.shape
+@numba.njit(cache=True, nogil=True)
+def _interpolate(i0: int, i1: int, c: np.ndarray, pat: np.ndarray, base: np.ndarray,
+                 top: np.ndarray, data: np.ndarray, out: np.ndarray) -> None:
+    """``out[k, i, q]`` for trucks i0 … i1−1: track ``data`` linear between grid points at
+    the fractional index ``u = c[k, i] + pat[i, q]`` (cell ``min(floor u, top[i])`` from
+    ``base[i, q]``), with the operations of :meth:`RoadBank.heights` (``h0·(1 − f) + f·h1``).
+    A truck's steps one after another, so its few grid cells stay in cache (all trucks'
+    grids, ~150 MB at N = 4096, do not): 5x numpy's blocked passes over temporaries
+    (measured); trucks in parts over threads from plant_loop.PARALLEL_FROM on."""
+    m = c.shape[0]
     nq = pat.shape[1]
-    for i in range(n):
+    for i in range(i0, i1):
         last = top[i]
         for k in range(m):
             ck = c[k, i]
@@ -144,6 +147,25 @@ def _interpolate(c: np.ndarray, pat: np.ndarray, base: np.ndarray, top: np.ndarr
                 f = u - j
                 p = base[i, q] + j
                 out[k, i, q] = data[p] * (1.0 - f) + f * data[p + 1]
+
+
+@numba.njit(cache=True, nogil=True)
+def scatter_signals(r0: int, r1: int, sig: np.ndarray, idx: np.ndarray, ext: np.ndarray,
+                    col_now: int) -> None:
+    """Rows r0 … r1−1 of ``sig`` (I, m + 1, 9) [F_jet, flow, pose (4) | w (3)] at the
+    control-step boundaries into the input slots ``ext`` (m, N, ·) of trucks ``idx``: w(k)
+    into columns 0–2, sig(k) at ``col_now``, sig(k+1) before the last column. One pass per
+    truck (3 strided numpy copies took 5x as long at N = 4096, measured)."""
+    m, n_sig = ext.shape[0], sig.shape[2] - N_JET
+    nxt = ext.shape[2] - 1 - n_sig
+    for r in range(r0, r1):
+        i = idx[r]
+        for k in range(m):
+            for a in range(N_JET):
+                ext[k, i, a] = sig[r, k, n_sig + a]
+            for a in range(n_sig):
+                ext[k, i, col_now + a] = sig[r, k, a]
+                ext[k, i, nxt + a] = sig[r, k + 1, a]
 
 
 def road_heights(bank: RoadBank, roads: list[Any], idx: np.ndarray, vehicle: VehicleParams,

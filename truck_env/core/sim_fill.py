@@ -13,8 +13,8 @@ import numpy as np
 
 from ..physics.params import N_WHEELS
 from ..physics.plant import N_JET
-from .fused import N_SIG
-from .refill import JetPlan, jet_signals, preview_heights, road_heights
+from .plant_loop import run_split
+from .refill import JetPlan, jet_signals, preview_heights, road_heights, scatter_signals
 
 if TYPE_CHECKING:
     from .sim import TruckSim
@@ -53,14 +53,9 @@ def fill_many(sim: TruckSim, idx: np.ndarray, slot0: int, k_start: np.ndarray) -
     ks_sig = np.minimum(k_start[:, None] + np.arange(m + 1), sim.n_steps[idx, None])
     everyone = len(idx) == sim.n and bool((idx == np.arange(sim.n)).all())  # a slice
     sig_all = signals(sim, idx, ks_sig * sim.control_dt, everyone)  # (I, m + 1, 9)
-    sig, sig_next = sig_all[:, :m], sig_all[:, 1:]
-    cols = slice(None) if everyone else idx
     ext = sim.ext_buf[slot0:]
-    ext[:, cols, :N_JET] = sig[..., N_SIG:].transpose(1, 0, 2)
+    run_split(scatter_signals, len(idx), sig_all, idx, ext, sim._col_now)
     fill_road(sim, idx, t_ctrl, ext, everyone)
-    now = sim._col_now
-    ext[:, cols, now:now + N_SIG] = sig[..., :N_SIG].transpose(1, 0, 2)
-    ext[:, cols, -1 - N_SIG:-1] = sig_next[..., :N_SIG].transpose(1, 0, 2)
     if sim.prev_buf is not None:
         sim.prev_buf[slot0:, idx] = preview(sim, idx, t_ctrl + sim.control_dt
                                                    ).transpose(1, 0, 2)
