@@ -27,6 +27,7 @@ from truck_env.core.checks import MAX_FORCE_SQ
 from truck_env.core.plant_loop import (
     advance,
     block_arrays,
+    block_maps,
     block_width,
     drive,
     finish,
@@ -49,34 +50,46 @@ _ROW = N_PAIR_TERMS // 3
 """Constants per row of B or T in ``c``: 3 wheel-pair sums, then 3 differences."""
 
 
-@numba.njit(cache=True, inline="always", error_model="numpy")
-def _fal(e: float, p: float, dlt: float, slope: float) -> float:
-    """fal as e·|e|^p outside the zone |e| <= dlt, e·slope inside (p = τ − 1; eq 34): for
-    τ = ½, ¾ and ¼ by square roots (e / √max(|e|, δ) for ½), as :func:`baselines.fal.fal`
-    (the same operations; ~20x cheaper than the power: 60 calls per truck and control step),
-    any other τ by the power as :func:`baselines.adrc_floats.float_step`."""
+@numba.njit(cache=True, error_model="numpy")
+def _fal_pass(v: np.ndarray, out: np.ndarray, nb: int, p: float, dlt: float,
+              slope: float) -> None:
+    """``out[t]`` = fal(v[t]) for t < nb: e·|e|^p outside the zone |e| <= dlt, e·slope inside
+    (p = τ − 1; eq 34). For τ = ½, ¾ and ¼ by square roots (e / √max(|e|, δ) for ½), as
+    :func:`baselines.fal.fal` (the same operations; ~20x cheaper than the power), any other τ
+    by the power as :func:`baselines.adrc_floats.float_step`. The case is chosen once per
+    pass, so each loop is branch-free and compiles to vector instructions (the law 1.6x
+    faster in blocks of 32 than with a fal per truck, measured; ~20 ns slower per call for
+    one truck)."""
     if p == 0.0:
-        return e
-    a = -e if e < 0.0 else e
-    if p == -0.5:
-        return e / math.sqrt(max(a, dlt))
-    if p == -0.25:
-        return e / math.sqrt(math.sqrt(max(a, dlt)))
-    if p == -0.75:
-        r = math.sqrt(math.sqrt(max(a, dlt)))
-        return e / (r * r * r)
-    return e * (a ** p if a > dlt else slope)
+        for t in range(nb):
+            out[t] = v[t]
+    elif p == -0.5:
+        for t in range(nb):
+            out[t] = v[t] / math.sqrt(max(abs(v[t]), dlt))
+    elif p == -0.25:
+        for t in range(nb):
+            out[t] = v[t] / math.sqrt(math.sqrt(max(abs(v[t]), dlt)))
+    elif p == -0.75:
+        for t in range(nb):
+            r = math.sqrt(math.sqrt(max(abs(v[t]), dlt)))
+            out[t] = v[t] / (r * r * r)
+    else:
+        for t in range(nb):
+            a = abs(v[t])
+            out[t] = v[t] * (a ** p if a > dlt else slope)
 
 
 @numba.njit(cache=True, error_model="numpy")
 def _law_block(nb: int, c: np.ndarray, z: np.ndarray, y: np.ndarray, u: np.ndarray,
-               d: np.ndarray, s: np.ndarray, out: np.ndarray) -> None:
+               d: np.ndarray, s: np.ndarray, out: np.ndarray, tmp: np.ndarray) -> None:
     """One call of the law (:func:`baselines.adrc_floats.float_step`, eqs 31, 33–35) for the
     trucks t < nb of a block: observer state ``z`` (9: z1, z2, z3 of heave, pitch, roll) in
     place, forces [N] into ``out`` (6); ``c`` float_constants flattened
     (adrc_floats.N_FLOAT_CONSTANTS), ``y`` the attitude [m, rad] (3), ``u`` the applied forces
-    [N] (6), ``d`` the jet terms F_l·H (3), ``s`` scratch for the virtual control (3); arrays
-    (·, ≥ nb), truck last. The observer start is the caller's (:func:`_start_block`)."""
+    [N] (6), ``d`` the jet terms F_l·H (3), ``s`` scratch for the virtual control (3), ``tmp``
+    scratch (4); arrays (·, ≥ nb), truck last. Each channel in passes over the block (the
+    fals by :func:`_fal_pass`). The observer start is the caller's (:func:`_start_block`)."""
+    e_, fe_, f1_, f2_ = tmp[0], tmp[1], tmp[2], tmp[3]
     for ch in range(3):
         b = _ROW * ch
         c0, c1, c2, c3, c4, c5 = c[b], c[b + 1], c[b + 2], c[b + 3], c[b + 4], c[b + 5]
@@ -85,19 +98,20 @@ def _law_block(nb: int, c: np.ndarray, z: np.ndarray, y: np.ndarray, u: np.ndarr
         p, dlt, slope = c[k + 6], c[k + 7], c[k + 8]
         pa, da, sla, pb, db, slb = (c[k + 9], c[k + 10], c[k + 11], c[k + 12], c[k + 13],
                                     c[k + 14])
+        z1, z2, z3, yc, dc, sc = z[3 * ch], z[3 * ch + 1], z[3 * ch + 2], y[ch], d[ch], s[ch]
         for t in range(nb):
+            e_[t] = z1[t] - yc[t]
+        _fal_pass(e_, fe_, nb, p, dlt, slope)
+        for t in range(nb):  # the ESO (eq 33), from the old z1, z2, z3
             sa = _s_applied(c0, c1, c2, c3, c4, c5, u, t)
-            dc = d[ch, t]
-            z1, z2, z3 = z[3 * ch, t], z[3 * ch + 1, t], z[3 * ch + 2, t]
-            e = z1 - y[ch, t]
-            fe = _fal(e, p, dlt, slope)
-            z1 = z1 + h * (z2 - b1 * e)
-            z2 = z2 + h * (z3 - b2 * fe + dc + sa)
-            z3 = z3 - hb3 * fe
-            f1 = _fal(z1, pa, da, sla)
-            f2 = _fal(z2, pb, db, slb)
-            s[ch, t] = nkp * f1 + nkd * f2 - (z3 + dc)
-            z[3 * ch, t], z[3 * ch + 1, t], z[3 * ch + 2, t] = z1, z2, z3
+            e, fe, z2t = e_[t], fe_[t], z2[t]
+            z1[t] = z1[t] + h * (z2t - b1 * e)
+            z2[t] = z2t + h * (z3[t] - b2 * fe + dc[t] + sa)
+            z3[t] = z3[t] - hb3 * fe
+        _fal_pass(z1, f1_, nb, pa, da, sla)
+        _fal_pass(z2, f2_, nb, pb, db, slb)
+        for t in range(nb):  # the NLSEF (eq 35) and the known terms
+            sc[t] = nkp * f1_[t] + nkd * f2_[t] - (z3[t] + dc[t])
     for k in range(3):  # U = T·S per wheel pair
         q = _T0 + _ROW * k
         a0, a1, a2, a3, a4, a5 = c[q], c[q + 1], c[q + 2], c[q + 3], c[q + 4], c[q + 5]
@@ -137,7 +151,9 @@ def _law_range(i0: int, i1: int, width: int, c: np.ndarray, z: np.ndarray,
     """:func:`run_law_loop` for trucks i0 … i1−1, blocks of ``width``."""
     s = x.shape[1]
     inp, nxt, res, yb, rb, fb = block_arrays(wp, s, width)
+    adv, fin = block_maps(wp, rows, s, width)
     zb, db, vb = np.empty((N_Z, width)), np.empty((3, width)), np.empty((3, width))
+    tmp = np.empty((4, width))  # the law's scratch
     flagged = np.zeros(width, dtype=np.bool_)
     u = inp[rows[0]:rows[0] + N_WHEELS]  # the applied forces: the law's reading, the plant's
 
@@ -158,7 +174,7 @@ def _law_range(i0: int, i1: int, width: int, c: np.ndarray, z: np.ndarray,
                     zb[3 * ch + 1, t] = meas[i, _RATE + ch]
                 _start_block(c, zb, u, db, t)
         for j in range(n_sub):
-            _law_block(nb, c, zb, yb, u, db, vb, fb)
+            _law_block(nb, c, zb, yb, u, db, vb, fb, tmp)
             for t in range(nb):
                 ss = 0.0
                 for a in range(N_WHEELS):
@@ -169,8 +185,8 @@ def _law_range(i0: int, i1: int, width: int, c: np.ndarray, z: np.ndarray,
                         base_out[j0 + t, a] = fb[a, t]
             drive(j, j0, nb, fb, rb, lim, road, reach, rows, inp)
             if j < n_sub - 1:
-                advance(m, rows, s, nb, inp, nxt, yb)
-        finish(j0, nb, m, rows, fb, inp, res, out, fed)
+                advance(m, adv, rows, s, nb, inp, nxt, yb)
+        finish(j0, nb, m, fin, rows, fb, inp, res, out, fed)
         for t in range(nb):
             for a in range(N_Z):
                 z[j0 + t, a] = zb[a, t]

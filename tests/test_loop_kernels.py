@@ -13,7 +13,7 @@ import truck_env  # noqa: F401  (registers the env)
 from baselines.adrc_floats import float_step
 from baselines.fal import fal, zone_slope
 from baselines.loop_kernel import (
-    _fal,
+    _fal_pass,
     _law_block,
     _law_range,
     _start_block,
@@ -64,7 +64,7 @@ def test_the_compiled_law_is_the_float_step(scale: float, start: bool) -> None:
             _start_block(c, z, u[:, None].copy(), d[:, None].copy(), 0)
         got = np.zeros((6, 1))
         _law_block(1, c, z, y[:, None].copy(), u[:, None].copy(), d[:, None].copy(),
-                   np.zeros((3, 1)), got)
+                   np.zeros((3, 1)), got, np.zeros((4, 1)))
         np.testing.assert_allclose(got[:, 0], want[0], rtol=1e-12, atol=1e-9 * scale)
         np.testing.assert_allclose(z[:, 0], zf, rtol=1e-12, atol=1e-15 * scale)
 
@@ -78,7 +78,8 @@ def test_the_compiled_fal_is_the_batched_fal(tau: float) -> None:
     e = np.concatenate([np.linspace(-2 * delta, 2 * delta, 41), [-5.0, -delta, 0.0, delta, 3.0],
                         np.random.default_rng(0).normal(0.0, 1.0, 50)])
     slope = float(zone_slope(tau, delta))
-    got = np.array([_fal(x, tau - 1.0, delta, slope) for x in e])
+    got = np.empty_like(e)
+    _fal_pass(e, got, e.size, tau - 1.0, delta, slope)
     if tau == 0.6:
         np.testing.assert_allclose(got, fal(e, tau, delta), rtol=1e-15, atol=0.0)
     else:
@@ -120,32 +121,37 @@ def _copies(args: list) -> list:
 
 @pytest.mark.parametrize("n_envs", [WIDTH + 5, PARALLEL_FROM + 7])
 @pytest.mark.parametrize("unilateral", [False, True])
-def test_the_plant_loop_gives_the_same_bits_in_blocks_of_any_width(n_envs: int,
-                                                                   unilateral: bool) -> None:
-    """The same operations in the same order whatever the block: observer states, forces,
-    output rows and the fed road are identical in blocks of WIDTH trucks, of one truck and
-    in parts over threads, with the law and without (wide map at WIDTH + 5 trucks, narrow and
-    threads at PARALLEL_FROM + 7)."""
+def test_the_plant_loop_in_threads_gives_the_bits_of_one_thread_in_any_block_width(
+        n_envs: int, unilateral: bool) -> None:
+    """Observer states, forces, output rows and the fed road: in parts over threads the same
+    bits as in one part, for blocks of one truck (the map's rows in order) and of WIDTH (BLAS
+    products: the same calls in either case); and blocks of one against blocks of WIDTH to
+    rounding (BLAS sums in its own order), with the law and without (wide map at WIDTH + 5
+    trucks, narrow and threads at PARALLEL_FROM + 7)."""
     law, plant = _loop_args(n_envs, unilateral)
     # the arrays the loops write: z, forces, output rows, fed road; output rows, fed road
     for kernel, args, kept, rows_out, road_arg in (
             (_law_range, law, (1, 15, 16, 18), 16, 8),
             (_plant_range, plant, (11, 13), 11, 4)):
-        results = []
+        by_width = []
         for width in (1, WIDTH):
             a = _copies(args)
             kernel(0, n_envs, width, *a)  # one part, this thread
-            results.append([a[k] for k in kept])
+            one_part = [a[k] for k in kept]
             a = _copies(args)
             run_split(kernel, n_envs, width, *a)  # in parts over threads from PARALLEL_FROM
-            results.append([a[k] for k in kept])
-        assert np.abs(results[0][kept.index(rows_out)]).max() > 0.0  # rows were written
+            for got, want in zip([a[k] for k in kept], one_part, strict=True):
+                np.testing.assert_array_equal(got, want)
+            by_width.append(one_part)
+        assert np.abs(by_width[0][kept.index(rows_out)]).max() > 0.0  # rows were written
         if unilateral:  # some wheel was in the air: fed a road above the true one
             true_last = args[road_arg][:, -N_WHEELS:]
-            assert (results[0][-1] > true_last).any()
-        for res in results[1:]:
-            for got, want in zip(res, results[0], strict=True):
-                np.testing.assert_array_equal(got, want)
+            assert (by_width[0][-1] > true_last).any()
+        for got, want in zip(by_width[1], by_width[0], strict=True):
+            if not want.size:  # the fed road with bilateral tyres
+                continue
+            scale = np.abs(want).max(axis=0) + 1e-300  # per column: states, forces, outputs
+            assert (np.abs(got - want) / scale).max() < 1e-12
 
 
 def test_blocks_wider_than_one_truck_refuse_a_map_per_truck() -> None:

@@ -49,20 +49,10 @@ def block_width(n: int, n_maps: int) -> int:
 
 
 @numba.njit(cache=True, inline="always")
-def accumulate(m: np.ndarray, b: int, col0: int, n_col: int, acc: np.ndarray, a0: int,
-               v: np.ndarray, nb: int) -> None:
-    """acc[a0 + a, t] += m[b, col0 + a]·v[b, t] for a < n_col, t < nb (one input row)."""
-    for a in range(n_col):
-        wv = m[b, col0 + a]
-        for t in range(nb):
-            acc[a0 + a, t] += wv * v[b, t]
-
-
-@numba.njit(cache=True, inline="always")
 def _row_into(m: np.ndarray, b: int, col0: int, n_col: int, acc: np.ndarray, a0: int,
               vb: float) -> None:
-    """acc[a0 + a] += m[b, col0 + a]·vb for a < n_col: :func:`accumulate` for one truck,
-    ``acc`` 1-D (a loop over a contiguous map row, which vectorises)."""
+    """acc[a0 + a] += m[b, col0 + a]·vb for a < n_col: one input row of one truck, ``acc``
+    1-D (a loop over a contiguous map row, which vectorises)."""
     for a in range(n_col):
         acc[a0 + a] += m[b, col0 + a] * vb
 
@@ -122,21 +112,15 @@ def drive(j: int, i0: int, nb: int, fb: np.ndarray, rb: np.ndarray, lim: float,
 
 
 @numba.njit(cache=True)
-def advance(m: np.ndarray, rows: np.ndarray, s: int, nb: int, inp: np.ndarray,
-            nxt: np.ndarray, yb: np.ndarray) -> None:
+def advance(m: np.ndarray, adv: np.ndarray, rows: np.ndarray, s: int, nb: int,
+            inp: np.ndarray, nxt: np.ndarray, yb: np.ndarray) -> None:
     """One intermediate plant step: x⁺ and the attitude reading from the rows of x, u, w and
-    road (the base and tail rows feed only the output row)."""
-    ru, rw, rr = rows[0], rows[1], rows[2]
+    road (the base and tail rows feed only the output row); a block wider than one truck by
+    one BLAS product with ``adv`` (:func:`block_maps`)."""
     if inp.shape[1] == 1:  # one truck: 1-D views (made once; a view per row costs more)
-        _advance_one(m, ru, rw, rr, s, inp.ravel(), nxt.ravel(), yb.ravel())
+        _advance_one(m, rows[0], rows[1], rows[2], s, inp.ravel(), nxt.ravel(), yb.ravel())
         return
-    nxt[:, :nb] = 0.0
-    for b in range(ru + N_WHEELS):
-        accumulate(m, b, 0, s, nxt, 0, inp, nb)
-        accumulate(m, b, s + _ATT, 3, nxt, s, inp, nb)
-    for b in range(rw, rr + N_WHEELS):
-        accumulate(m, b, 0, s, nxt, 0, inp, nb)
-        accumulate(m, b, s + _ATT, 3, nxt, s, inp, nb)
+    np.dot(adv, inp, nxt)  # every column of the block: those past nb are finite leftovers
     for a in range(s):
         for t in range(nb):
             inp[a, t] = nxt[a, t]
@@ -164,16 +148,18 @@ def _advance_one(m: np.ndarray, ru: int, rw: int, rr: int, s: int, inp: np.ndarr
 
 
 @numba.njit(cache=True)
-def finish(i0: int, nb: int, m: np.ndarray, rows: np.ndarray, fb: np.ndarray,
-           inp: np.ndarray, res: np.ndarray, out: np.ndarray, fed: np.ndarray) -> None:
+def finish(i0: int, nb: int, m: np.ndarray, fin: np.ndarray, rows: np.ndarray,
+           fb: np.ndarray, inp: np.ndarray, res: np.ndarray, out: np.ndarray,
+           fed: np.ndarray) -> None:
     """The last plant step's output row, every input row in order (the wide map's base rows
-    get the last forces ``fb``), into ``out``; with unilateral tyres (``fed`` not empty) the
+    get the last forces ``fb``; a block wider than one truck by one BLAS product with
+    ``fin``, :func:`block_maps`), into ``out``; with unilateral tyres (``fed`` not empty) the
     road fed last into ``fed``."""
     ru, rw, rr = rows[0], rows[1], rows[2]
-    if rw > ru + N_WHEELS:
-        for a in range(N_WHEELS):
-            for t in range(nb):
-                inp[ru + N_WHEELS + a, t] = fb[a, t]
+    n_base = rw - ru - N_WHEELS  # 6 in the wide map, 0 in the narrow one
+    for a in range(n_base):
+        for t in range(nb):
+            inp[ru + N_WHEELS + a, t] = fb[a, t]
     n_out = m.shape[1]
     if inp.shape[1] == 1:  # one truck: 1-D views, as in advance
         flat, v = res.ravel(), inp.ravel()
@@ -181,9 +167,10 @@ def finish(i0: int, nb: int, m: np.ndarray, rows: np.ndarray, fb: np.ndarray,
         for b in range(m.shape[0]):
             _row_into(m, b, 0, n_out, flat, 0, v[b])
     else:
-        res[:, :nb] = 0.0
-        for b in range(m.shape[0]):
-            accumulate(m, b, 0, n_out, res, 0, inp, nb)
+        np.dot(fin, inp, res)
+        for a in range(n_base):  # zero again: the next block's BLAS advance multiplies them
+            for t in range(nb):
+                inp[ru + N_WHEELS + a, t] = 0.0
     for t in range(nb):
         for a in range(n_out):
             out[i0 + t, a] = res[a, t]
@@ -204,6 +191,28 @@ def block_arrays(wp: np.ndarray, s: int, width: int) -> tuple[np.ndarray, ...]:
             np.empty((N_WHEELS, width)), np.zeros((N_WHEELS, width)))
 
 
+@numba.njit(cache=True)
+def block_maps(wp: np.ndarray, rows: np.ndarray, s: int, width: int
+               ) -> tuple[np.ndarray, np.ndarray]:
+    """For blocks wider than one truck (one shared map): the map transposed for BLAS, C-
+    contiguous: (s + 3, n_in) the columns a plant step advances (x⁺ and the attitude; the
+    rows advance skips, the wide map's base and tail rows, zero) and (n_out, n_in) the
+    whole output. Empty for blocks of one (they loop over the map's rows)."""
+    if width == 1:
+        return np.zeros((0, 0)), np.zeros((0, 0))
+    m = wp[0]
+    n_in = m.shape[0]
+    ru, rw, rr = rows[0], rows[1], rows[2]
+    adv = np.zeros((s + 3, n_in))
+    for b in range(n_in):
+        if b < ru + N_WHEELS or rw <= b < rr + N_WHEELS:
+            for a in range(s):
+                adv[a, b] = m[b, a]
+            for a in range(3):
+                adv[s + a, b] = m[b, s + _ATT + a]
+    return adv, np.ascontiguousarray(m.T)
+
+
 @numba.njit(cache=True, nogil=True)
 def _plant_range(i0: int, i1: int, width: int, x: np.ndarray, meas: np.ndarray,
                  r: np.ndarray, w: np.ndarray, road: np.ndarray, wp: np.ndarray,
@@ -212,6 +221,7 @@ def _plant_range(i0: int, i1: int, width: int, x: np.ndarray, meas: np.ndarray,
     """:func:`run_plant` for trucks i0 … i1−1, blocks of ``width``."""
     s = x.shape[1]
     inp, nxt, res, yb, rb, fb = block_arrays(wp, s, width)
+    adv, fin = block_maps(wp, rows, s, width)
     for j0 in range(i0, i1, width):
         nb = min(width, i1 - j0)
         m = wp[j0] if wp.shape[0] > 1 else wp[0]
@@ -219,8 +229,8 @@ def _plant_range(i0: int, i1: int, width: int, x: np.ndarray, meas: np.ndarray,
         for j in range(n_sub):
             drive(j, j0, nb, fb, rb, lim, road, reach, rows, inp)
             if j < n_sub - 1:
-                advance(m, rows, s, nb, inp, nxt, yb)
-        finish(j0, nb, m, rows, fb, inp, res, out, fed)
+                advance(m, adv, rows, s, nb, inp, nxt, yb)
+        finish(j0, nb, m, fin, rows, fb, inp, res, out, fed)
 
 
 def run_split(kernel: Callable[..., None], n: int, *args: object) -> None:
