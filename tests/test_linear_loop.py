@@ -95,14 +95,16 @@ def test_compiled_loop_equals_the_plant_rate_path(base: str, scenario: str) -> N
     {"force_limit_n": 8000.0},
     {"scenario": "monitor_sweep"},
     {"n_envs": 5, "randomization": {}},
+    {"n_envs": 8},
     {"road_sampling": "control_linear"},
     {"road_sampling": "control_linear", "n_envs": 40},
 ])
 def test_compiled_loop_equals_the_plant_rate_path_in_other_configurations(kwargs: dict
                                                                            ) -> None:
     """Across refills (chunk of 7) and resets, with per-truck maps (randomisation),
-    saturating forces, a moving pose (MADRC's F_l·H changes from step to step), a small
-    vector env and the control-linear road (alone and in blocks)."""
+    saturating forces, a moving pose (MADRC's F_l·H changes from step to step), small vector
+    envs (a map per truck; one block of 8) and the control-linear road (alone and in
+    blocks)."""
     looped = _rollout("madrc", True, steps=80, seeds=(1, 2), **kwargs)
     plain = _rollout("madrc", False, steps=80, seeds=(1, 2), **kwargs)
     assert _rel(looped, plain) < 1e-9

@@ -9,12 +9,14 @@ of the last step. A base controller with a compiled law (Contract 2's ``run_line
 :func:`run_plant` drives them with zero base force (no base controller, or the passive
 suspension).
 
-Layout: a block's data are arrays (rows, width), truck last, so every inner loop runs over
-the block's trucks with one map entry held and compiles to vector instructions. Trucks that
-share one map run in blocks of :data:`WIDTH` from :data:`BLOCKS_FROM` trucks on; with fewer,
-or with a map per truck, every truck is a block of width 1 (its loops then run over a map
-row, contiguous). The sums run over the map's rows in order, so all widths and the threaded
-version give the same numbers bit for bit (tests/test_loop_kernels.py).
+Layout: a block's data are arrays (rows, width), truck last. Trucks that share one map run
+in blocks of :data:`WIDTH` from :data:`BLOCKS_FROM` trucks on: each plant step of a block is
+one BLAS product with the map transposed (:func:`block_maps`, numba's ``np.dot``), the
+saturation, the road and the law loops over the block's trucks. With fewer trucks, or a map
+per truck, every truck is a block of width 1 whose loops run over the map's rows in order.
+Parts over threads hold whole blocks, so the threaded version gives the bits of one thread;
+blocks of one and of WIDTH agree to rounding (BLAS sums in its own order;
+tests/test_loop_kernels.py).
 """
 
 from __future__ import annotations
@@ -29,14 +31,15 @@ from ..physics.params import N_WHEELS
 from ..physics.plant import N_BODY
 from ..physics.sensors import I_ATTITUDE
 
-WIDTH = 32
-"""Trucks per block: with the narrow map (33 input, 21 next-state rows: ~14 kB) a block's
-working set stays in L1; with the wide one (16–127 trucks: 46 + 21 + 104 output rows, ~43 kB)
-its output rows spill to L2."""
-BLOCKS_FROM = 16
-"""Trucks sharing one map from which they run in blocks of WIDTH (measured with MADRC on this
-machine: at 8 trucks blocks of 1 and of 8 about even, 4.3 against 4.8 µs per truck and
-control step; at 64 blocks of 32 1.7–1.9x faster)."""
+WIDTH = 64
+"""Trucks per block (measured with MADRC, one thread, the law loop per control step: at
+N = 4096 5.66 / 4.70 / 4.28 / 4.20 ms in blocks of 16 / 32 / 64 / 128, at 40 trucks 0.09 /
+0.10 / 0.09 / 0.16 ms: wider blocks amortise the BLAS call; fewer trucks than WIDTH make
+one block of their number)."""
+BLOCKS_FROM = 4
+"""Trucks sharing one map from which they run in blocks of min(WIDTH, N) (measured with
+MADRC, one thread, the law loop per control step: at 4 trucks 0.03 ms in blocks of one, 0.02
+in one block of 4; at 8 0.06 against 0.03; at 16 0.14 against 0.04)."""
 PARALLEL_FROM = 512
 """Trucks from which the loops run in parts over threads (:func:`run_split`; a thread's start
 and join cost 0.11–0.12 ms here, a control step of 512 trucks with MADRC ~1–2 ms)."""
@@ -45,7 +48,7 @@ _ATT = I_ATTITUDE.start
 
 def block_width(n: int, n_maps: int) -> int:
     """Trucks per block for n trucks and n_maps plant maps (1 shared or one per truck)."""
-    return WIDTH if n_maps == 1 and n >= BLOCKS_FROM else 1
+    return min(WIDTH, n) if n_maps == 1 and n >= BLOCKS_FROM else 1
 
 
 @numba.njit(cache=True, inline="always")
