@@ -21,6 +21,7 @@ from ..physics.params import N_WHEELS
 from ..physics.plant import N_BODY
 from ..physics.sensors import I_ROLL, I_STROKE, N_LINEAR
 from .fused import Layout, OutputSpec
+from .plant_loop import run_split
 
 _STROKE0 = I_STROKE.start
 
@@ -71,11 +72,11 @@ class LeanCompleter:
                  static_tyre: np.ndarray) -> np.ndarray:
         """(N, n_out) outputs; ``applied`` the applied forces [N], ``sig`` the pass-through
         signals, ``static_tyre`` (N, 6) or (6,) static tyre loads [N]; one compiled pass over
-        the trucks (:func:`_complete`)."""
+        the trucks (:func:`_complete`; in parts over threads from many trucks on)."""
         out = np.empty((lean.shape[0], self.lay.n_out))
-        _complete(lean, applied, sig, road_last, _NO_BASE if base is None else base,
-                  np.atleast_2d(static_tyre), self.kt, self.feat_scale, self.consts,
-                  self.cols, out)
+        run_split(_complete, lean.shape[0], lean, applied, sig, road_last,
+                  _NO_BASE if base is None else base, np.atleast_2d(static_tyre), self.kt,
+                  self.feat_scale, self.consts, self.cols, out)
         return out
 
 
@@ -83,12 +84,13 @@ _NO_BASE = np.zeros((0, N_WHEELS))
 """``base`` of :func:`_complete` without a base controller (numba takes no None)."""
 
 
-@numba.njit(cache=True)
-def _complete(lean: np.ndarray, applied: np.ndarray, sig: np.ndarray, road_last: np.ndarray,
-              base: np.ndarray, static_tyre: np.ndarray, kt: np.ndarray,
-              feat_scale: np.ndarray, consts: np.ndarray, cols: np.ndarray,
+@numba.njit(cache=True, nogil=True)
+def _complete(i0: int, i1: int, lean: np.ndarray, applied: np.ndarray, sig: np.ndarray,
+              road_last: np.ndarray, base: np.ndarray, static_tyre: np.ndarray,
+              kt: np.ndarray, feat_scale: np.ndarray, consts: np.ndarray, cols: np.ndarray,
               out: np.ndarray) -> None:
-    """LeanCompleter.complete for every truck i: ``cols`` = [width, meas, tyre, road_last,
+    """LeanCompleter.complete for trucks i0 … i1−1 (in parts over threads from
+    plant_loop.PARALLEL_FROM trucks on): ``cols`` = [width, meas, tyre, road_last,
     base, feat, margin] column starts in ``out``, ``consts`` = [stop [m], max roll [rad],
     min tyre force [N], max load transfer ratio]; ``base`` (0, 6) for zero, ``static_tyre``
     (1, 6) shared or (N, 6)."""
@@ -98,7 +100,7 @@ def _complete(lean: np.ndarray, applied: np.ndarray, sig: np.ndarray, road_last:
     n_sig = sig.shape[1]
     c_stroke = c_meas + _STROKE0
     w = N_WHEELS
-    for i in range(lean.shape[0]):
+    for i in range(i0, i1):
         o = out[i]
         for a in range(width):
             o[a] = lean[i, a]
