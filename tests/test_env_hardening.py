@@ -242,6 +242,23 @@ def test_integer_and_list_actions_equal_float_actions() -> None:
         np.testing.assert_array_equal(oa, ob)
 
 
+@pytest.mark.parametrize("base", [None, "madrc"])
+@pytest.mark.parametrize("dtype", [np.float16, np.float32, np.longdouble, np.dtype(">f8")])
+def test_every_float_dtype_of_the_action_equals_its_float64_value(base: str | None,
+                                                                   dtype: object) -> None:
+    """Half, single, extended precision and non-native byte order: the action's values as
+    float64 (the compiled single-env step takes float32 and float64 as they are)."""
+    a, b = _env(base_controller=base), _env(base_controller=base)
+    a.reset(seed=0)
+    b.reset(seed=0)
+    for step in ([0.5, -0.25, 0.125, 1.0, -1.0, 0.0], [0.3, 0.7, -0.9, 0.1, 0.2, -0.4]):
+        action = np.array(step, dtype=dtype)
+        oa, ra, *_ = a.step(action)
+        ob, rb, *_ = b.step(action.astype(np.float64))
+        np.testing.assert_array_equal(oa, ob)
+        assert ra == rb
+
+
 def test_vector_env_integers_are_not_bools() -> None:
     for name in ("num_envs", "max_episode_steps"):
         with pytest.raises(TypeError, match=rf"{name} must be an int"):

@@ -44,6 +44,7 @@ if TYPE_CHECKING:
     from .sim import TruckSim
 
 _ZERO = np.zeros(1, dtype=np.intp)
+_F32, _F64 = np.dtype(np.float32), np.dtype(np.float64)
 
 
 class OneTruck:
@@ -152,6 +153,8 @@ def step_one(sim: TruckSim, action: Any, n_clip: int) -> None:
         action = np.clip(action, -1.0, 1.0)
     sim.n_clipped[0] = n_clip
     if one.folds:
+        if action.dtype is not _F32 and action.dtype is not _F64:  # float16, longdouble,
+            action = action.astype(np.float64)  # non-native byte order: not compiled for
         full = fold_row(sim.out[0], one.s, action, one.w_xa, one.pre[p])
         out = full[:one.n_out]
     else:
