@@ -57,9 +57,9 @@ def _fal_pass(v: np.ndarray, out: np.ndarray, nb: int, p: float, dlt: float,
     (p = τ − 1; eq 34). For τ = ½, ¾ and ¼ by square roots (e / √max(|e|, δ) for ½), as
     :func:`baselines.fal.fal` (the same operations; ~20x cheaper than the power), any other τ
     by the power as :func:`baselines.adrc_floats.float_step`. The case is chosen once per
-    pass, so each loop is branch-free and compiles to vector instructions (the law 1.6x
-    faster in blocks of 32 than with a fal per truck, measured; ~20 ns slower per call for
-    one truck)."""
+    pass, so each loop is branch-free and compiles to vector instructions (measured: the law
+    1.6x faster in blocks of 32 than with a fal per truck; ~20 ns slower per call for one
+    truck)."""
     if p == 0.0:
         for t in range(nb):
             out[t] = v[t]
@@ -209,5 +209,6 @@ def run_law_loop(c: np.ndarray, z: np.ndarray, start: np.ndarray, d: np.ndarray,
     ``out`` and the last call's forces [N] to ``base_out`` (N, 6), or a call's forces that
     were non-finite or beyond 1e30 N, for the env's check."""
     n = x.shape[0]
-    run_split(_law_range, n, block_width(n, wp.shape[0]), c, z, start, d, x, meas, r, w, road,
-              wp, rows, n_sub, lim, act0, tail, base_out, out, reach, fed)
+    width = block_width(n, wp.shape[0])
+    run_split(_law_range, n, width, c, z, start, d, x, meas, r, w, road, wp, rows, n_sub, lim,
+              act0, tail, base_out, out, reach, fed, block=width)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -11,6 +12,23 @@ import pytest
 from truck_env.physics.params import TruckParams, table1_params
 
 ADRC_FAMILY = ("adrc", "madrc", "conventional", "ladrc", "lmadrc")
+_COMPILED = ("truck_env", "baselines")
+"""The packages with numba-compiled functions (cached in their ``__pycache__``)."""
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Drop numba's cached machine code older than the newest source of the compiled
+    packages. numba keys a cache on its function's own file only: after an edit of
+    ``truck_env/core/plant_loop.py`` alone, the law's loop in ``baselines/loop_kernel.py``,
+    which inlines its helpers, would run the old code in every test (CONTRIBUTING.md). The
+    price: the first test run after any edit there compiles again (~15–30 s)."""
+    root = Path(__file__).resolve().parents[1]
+    sources = [p for pkg in _COMPILED for p in (root / pkg).rglob("*.py")]
+    newest = max(p.stat().st_mtime for p in sources)
+    for pkg in _COMPILED:
+        for cached in (root / pkg).rglob("*.nb[ic]"):
+            if cached.stat().st_mtime < newest:
+                cached.unlink(missing_ok=True)
 
 
 def tuned(name: str) -> dict[str, Any]:

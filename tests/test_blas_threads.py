@@ -27,6 +27,10 @@ cases = {
                           scenario_kwargs={"duration_s": 2.0}),
     "vec_madrc_dr": dict(num_envs=16, base_controller="madrc", randomization={},
                          scenario_kwargs={"duration_s": 0.5}),
+    # a shared map: the compiled loop's BLAS products per block (the wide map's last one
+    # is above OpenBLAS's threading threshold)
+    "vec_unilateral_blocks": dict(num_envs=64, tyre_contact="unilateral",
+                                  scenario_kwargs={"duration_s": 0.5}),
 }
 for name, kw in cases.items():
     env = FireTruckAttitudeVectorEnv(**kw)
@@ -61,6 +65,6 @@ def _run(tmp_path: Path, threads: int) -> dict[str, np.ndarray]:
 
 def test_observations_do_not_depend_on_the_blas_thread_count(tmp_path: Path) -> None:
     one, two = _run(tmp_path, 1), _run(tmp_path, 2)
-    for name in ("vec_long_step", "vec_madrc_dr"):
+    for name in ("vec_long_step", "vec_madrc_dr", "vec_unilateral_blocks"):
         np.testing.assert_array_equal(one[name], two[name], err_msg=name)
     np.testing.assert_array_max_ulp(one["single_madrc"], two["single_madrc"], maxulp=1)

@@ -257,6 +257,10 @@ def test_every_float_dtype_of_the_action_equals_its_float64_value(base: str | No
         ob, rb, *_ = b.step(action.astype(np.float64))
         np.testing.assert_array_equal(oa, ob)
         assert ra == rb
+    strided = np.zeros((6, 2), dtype=dtype)[:, 0]  # a view with a stride of two entries
+    oa, *_ = a.step(strided)
+    ob, *_ = b.step(np.zeros(6))
+    np.testing.assert_array_equal(oa, ob)
 
 
 def test_vector_env_integers_are_not_bools() -> None:

@@ -1,7 +1,7 @@
 """The compiled loops unit by unit: the ADRC law (baselines/loop_kernel.py) against the Python
-float step it compiles, and the plant loop (truck_env/core/plant_loop.py) in blocks of WIDTH
-trucks against blocks of one truck and against its threaded version (bit for bit, on the
-env's own wide and narrow plant maps, with and without the law)."""
+float step it compiles, and the plant loop (truck_env/core/plant_loop.py) in threads against
+one thread (bit for bit) and in blocks of WIDTH trucks against blocks of one (to rounding),
+on the env's own wide and narrow plant maps, with and without the law."""
 
 from __future__ import annotations
 
@@ -20,9 +20,11 @@ from baselines.loop_kernel import (
 )
 from truck_env.core.fused import N_SIG
 from truck_env.core.plant_loop import (
+    BLOCKS_FROM,
     PARALLEL_FROM,
     WIDTH,
     _plant_range,
+    block_width,
     linear_road,
     run_split,
 )
@@ -139,7 +141,7 @@ def test_the_plant_loop_in_threads_gives_the_bits_of_one_thread_in_any_block_wid
             kernel(0, n_envs, width, *a)  # one part, this thread
             one_part = [a[k] for k in kept]
             a = _copies(args)
-            run_split(kernel, n_envs, width, *a)  # in parts over threads from PARALLEL_FROM
+            run_split(kernel, n_envs, width, *a, block=width)  # parts over threads
             for got, want in zip([a[k] for k in kept], one_part, strict=True):
                 np.testing.assert_array_equal(got, want)
             by_width.append(one_part)
@@ -154,6 +156,33 @@ def test_the_plant_loop_in_threads_gives_the_bits_of_one_thread_in_any_block_wid
             assert (np.abs(got - want) / scale).max() < 1e-12
 
 
+def test_a_truck_with_overflowing_forces_leaves_the_other_trucks_of_its_block_alone() -> None:
+    """On the wide map the last forces feed the output row through the base rows of the
+    block's input; they are zeroed again after each block, so the next block's BLAS advance
+    (which multiplies them by the map's zeros) does not turn one truck's inf into NaN for
+    the truck in the same column of the next block."""
+    n_envs = WIDTH + 5  # two blocks, wide map
+    law, _ = _loop_args(n_envs, False)
+    clean = _copies(law)
+    _law_range(0, n_envs, WIDTH, *clean)
+    poisoned = _copies(law)
+    assert not law[2][1]  # truck 1 keeps its observer state (no start from the reading)
+    poisoned[1][1] = 1e308  # truck 1's observer: its forces overflow
+    _law_range(0, n_envs, WIDTH, *poisoned)
+    out = 16  # the output rows' argument
+    assert not np.isfinite(poisoned[out][1]).all()
+    others = np.arange(n_envs) != 1  # truck WIDTH + 1 sits in its column of the next block
+    np.testing.assert_array_equal(poisoned[out][others], clean[out][others])
+
+
+@pytest.mark.parametrize(("n", "width"), [(1, 1), (BLOCKS_FROM - 1, 1), (BLOCKS_FROM, BLOCKS_FROM),
+                                          (WIDTH, WIDTH), (WIDTH + 1, WIDTH // 2 + 1),
+                                          (4096, WIDTH), (4097, WIDTH)])
+def test_blocks_are_as_even_as_they_can_be(n: int, width: int) -> None:
+    assert block_width(n, 1) == width
+    assert block_width(n, n) == 1  # a map per truck: one truck at a time
+
+
 def test_blocks_wider_than_one_truck_refuse_a_map_per_truck() -> None:
     """A block holds one map entry for all its trucks: with a map per truck only blocks of
     one are right, and a wider block raises (also from a thread of run_split)."""
@@ -162,7 +191,7 @@ def test_blocks_wider_than_one_truck_refuse_a_map_per_truck() -> None:
     with pytest.raises(ValueError, match="blocks of one truck"):
         _plant_range(0, PARALLEL_FROM + 7, WIDTH, *_copies(plant))
     with pytest.raises(ValueError, match="blocks of one truck"):
-        run_split(_plant_range, PARALLEL_FROM + 7, WIDTH, *_copies(plant))
+        run_split(_plant_range, PARALLEL_FROM + 7, WIDTH, *_copies(plant), block=WIDTH)
 
 
 def test_the_compiled_control_linear_road_is_the_plant_rate_paths() -> None:

@@ -39,9 +39,9 @@ def fold_row(x: np.ndarray, s: int, a: np.ndarray, w_xa: np.ndarray,
 def row_terms(row: np.ndarray, f0: int, neg_w: np.ndarray, m0: int,
               terms: np.ndarray) -> float:
     """The reward's terms of one output row into ``terms`` (6,) [heave, pitch, roll, effort,
-    stroke | reward] (:mod:`truck_env.core.reward`: the squares of the 15 features from column
-    f0, the means over the struts, the reward = Σ ``neg_w`` · term); returns the largest limit
-    margin, columns m0 to the row's end (< 0 while every limit holds)."""
+    stroke | reward] (:mod:`truck_env.core.reward`: the squares of the 15 features, fused.N_FEAT,
+    from column f0, the means over the struts, the reward = Σ ``neg_w`` · term); returns
+    the largest limit margin, columns m0 to the row's end (< 0 while every limit holds)."""
     h, p, r = row[f0], row[f0 + 1], row[f0 + 2]
     effort, stroke = 0.0, 0.0
     for i in range(N_WHEELS):
@@ -50,10 +50,11 @@ def row_terms(row: np.ndarray, f0: int, neg_w: np.ndarray, m0: int,
         stroke += st * st
     terms[0], terms[1], terms[2] = h * h, p * p, r * r
     terms[3], terms[4] = effort / N_WHEELS, stroke / N_WHEELS
+    n_terms = neg_w.shape[0]
     reward = 0.0
-    for k in range(5):
+    for k in range(n_terms):
         reward += neg_w[k] * terms[k]
-    terms[5] = reward
+    terms[n_terms] = reward
     top = -np.inf
     for c in range(m0, row.shape[0]):
         top = max(top, row[c])

@@ -47,8 +47,12 @@ _ATT = I_ATTITUDE.start
 
 
 def block_width(n: int, n_maps: int) -> int:
-    """Trucks per block for n trucks and n_maps plant maps (1 shared or one per truck)."""
-    return min(WIDTH, n) if n_maps == 1 and n >= BLOCKS_FROM else 1
+    """Trucks per block for n trucks and n_maps plant maps (1 shared or one per truck): at
+    most WIDTH, as even as the blocks can be (65 trucks: two blocks of 33, not 64 + 1)."""
+    if n_maps != 1 or n < BLOCKS_FROM:
+        return 1
+    n_blocks = -(-n // WIDTH)
+    return -(-n // n_blocks)
 
 
 @numba.njit(cache=True, inline="always")
@@ -123,7 +127,9 @@ def advance(m: np.ndarray, adv: np.ndarray, rows: np.ndarray, s: int, nb: int,
     if inp.shape[1] == 1:  # one truck: 1-D views (made once; a view per row costs more)
         _advance_one(m, rows[0], rows[1], rows[2], s, inp.ravel(), nxt.ravel(), yb.ravel())
         return
-    np.dot(adv, inp, nxt)  # every column of the block: those past nb are finite leftovers
+    # every column of the block; those past nb hold an earlier block's leftovers (perhaps
+    # not finite), harmless: each column of the product depends on its own column only
+    np.dot(adv, inp, nxt)
     for a in range(s):
         for t in range(nb):
             inp[a, t] = nxt[a, t]
@@ -160,6 +166,7 @@ def finish(i0: int, nb: int, m: np.ndarray, fin: np.ndarray, rows: np.ndarray,
     road fed last into ``fed``."""
     ru, rw, rr = rows[0], rows[1], rows[2]
     n_base = rw - ru - N_WHEELS  # 6 in the wide map, 0 in the narrow one
+    assert n_base == 0 or n_base == N_WHEELS  # fb has 6 rows (numba checks no bounds)
     for a in range(n_base):
         for t in range(nb):
             inp[ru + N_WHEELS + a, t] = fb[a, t]
@@ -171,7 +178,9 @@ def finish(i0: int, nb: int, m: np.ndarray, fin: np.ndarray, rows: np.ndarray,
             _row_into(m, b, 0, n_out, flat, 0, v[b])
     else:
         np.dot(fin, inp, res)
-        for a in range(n_base):  # zero again: the next block's BLAS advance multiplies them
+        # zero again: the next block's BLAS advance multiplies these rows by the map's zeros,
+        # and a non-finite force times zero would reach that block's trucks
+        for a in range(n_base):
             for t in range(nb):
                 inp[ru + N_WHEELS + a, t] = 0.0
     for t in range(nb):
@@ -236,19 +245,20 @@ def _plant_range(i0: int, i1: int, width: int, x: np.ndarray, meas: np.ndarray,
         finish(j0, nb, m, fin, rows, fb, inp, res, out, fed)
 
 
-def run_split(kernel: Callable[..., None], n: int, *args: object) -> None:
+def run_split(kernel: Callable[..., None], n: int, *args: object, block: int = 1) -> None:
     """``kernel(i0, i1, *args)`` for trucks 0 … n−1: in this thread below PARALLEL_FROM
-    trucks, else in contiguous parts (whole blocks) over ``numba.get_num_threads()`` threads
-    (``NUMBA_NUM_THREADS`` sets it), the kernel compiled with ``nogil``. The parts write
-    disjoint rows; a part's exception is raised here. Python threads rather than a numba
-    ``prange``: its compile doubled the first step's (11 s more at N = 1024) and its
-    ``workqueue`` layer is not safe to call from several threads."""
+    trucks, else in contiguous parts of whole ``block``s of trucks (the loops' block width,
+    so that the threads run the very blocks one thread would: the same bits) over
+    ``numba.get_num_threads()`` threads (``NUMBA_NUM_THREADS`` sets it), the kernel compiled
+    with ``nogil``. The parts write disjoint rows; a part's exception is raised here. Python
+    threads rather than a numba ``prange``: its compile doubled the first step's (11 s more
+    at N = 1024) and its ``workqueue`` layer is not safe to call from several threads."""
     k = numba.get_num_threads() if n >= PARALLEL_FROM else 1
     if k <= 1:
         kernel(0, n, *args)
         return
     per_part = (n + k - 1) // k
-    size = (per_part + WIDTH - 1) // WIDTH * WIDTH  # whole blocks
+    size = (per_part + block - 1) // block * block  # whole blocks
     parts = [(i, min(n, i + size)) for i in range(0, n, size)]
     errors: list[BaseException] = []
 
@@ -283,5 +293,6 @@ def run_plant(x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
     (the road fed last into ``fed`` (N, 6)) or empty. Writes each truck's output row to
     ``out``."""
     n = x.shape[0]
-    run_split(_plant_range, n, block_width(n, wp.shape[0]), x, meas, r, w, road, wp, rows,
-              n_sub, lim, act0, tail, out, reach, fed)
+    width = block_width(n, wp.shape[0])
+    run_split(_plant_range, n, width, x, meas, r, w, road, wp, rows, n_sub, lim, act0, tail,
+              out, reach, fed, block=width)

@@ -28,7 +28,7 @@ no physics of its own:
   resets in :mod:`truck_env.core.sim_reset`, refills in :mod:`truck_env.core.sim_fill`, info
   dicts in :mod:`truck_env.core.sim_info`;
 * the single env (N = 1, wide product) steps through :mod:`truck_env.core.sim_one`: the same maps
-  with one 1-D product and the small derived quantities in plain Python (not with sensor
+  with one 1-D product and the small derived quantities in compiled calls (not with sensor
   errors, a controller that reads the road preview, or unilateral tyres without a compiled
   loop: the batched path).
 

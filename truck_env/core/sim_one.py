@@ -1,8 +1,9 @@
 """The single env's hot path: :class:`truck_env.core.sim.TruckSim` at N = 1 with few numpy calls.
 
-Same maps and inputs as ``TruckSim.step`` (the vector path), but with 1-D products and the
-small derived quantities (reward terms, limit check, ``info`` scalars) in plain Python: at
-N = 1 each numpy call costs ~1 µs, more than the arithmetic. The exogenous part of each map
+Same maps and inputs as ``TruckSim.step`` (the vector path), but with 1-D products, the
+reward terms and the limit check in compiled calls (:mod:`truck_env.core.one_row`) and the
+``info`` scalars in plain Python: at N = 1 each numpy call costs ~1 µs, more than the
+arithmetic. The exogenous part of each map
 (road, jet, pose) is multiplied out once per refill (:meth:`OneTruck.prefold`); a base
 controller with a compiled closed loop (Contract 2's ``run_linear_loop``), or no controller
 with unilateral tyres (the core's plant loop), takes the whole control step in it
@@ -153,8 +154,11 @@ def step_one(sim: TruckSim, action: Any, n_clip: int) -> None:
         action = np.clip(action, -1.0, 1.0)
     sim.n_clipped[0] = n_clip
     if one.folds:
-        if action.dtype is not _F32 and action.dtype is not _F64:  # float16, longdouble,
-            action = action.astype(np.float64)  # non-native byte order: not compiled for
+        # float16, longdouble, non-native byte order (not compiled for) and strided arrays
+        # (another compile) as float64
+        if (action.dtype is not _F32 and action.dtype is not _F64) or \
+                not action.flags.c_contiguous:
+            action = np.ascontiguousarray(action, dtype=np.float64)
         full = fold_row(sim.out[0], one.s, action, one.w_xa, one.pre[p])
         out = full[:one.n_out]
     else:

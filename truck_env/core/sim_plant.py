@@ -144,9 +144,12 @@ def plant_rate_road(sim: TruckSim, ext: np.ndarray) -> np.ndarray:
     with ``road_sampling="control_linear"`` the line from z_k to z_{k+1}
     (:func:`truck_env.core.plant_loop.linear_road`: the same operations as :func:`substeps`,
     so the loop and the plant-rate path see the same bits)."""
+    n_road = N_WHEELS * sim.n_sub
     if not sim.road_linear:
-        return ext[:, N_JET:N_JET + N_WHEELS * sim.n_sub]
-    road = np.empty((sim.n, N_WHEELS * sim.n_sub))
+        return ext[:, N_JET:N_JET + n_road]
+    # a column view like the exact road's, so that the loops compile once for either
+    # (numba specialises on the memory layout)
+    road = np.empty((sim.n, n_road + 1))[:, :n_road]
     linear_road(ext[:, sim._sl_road0_ext], ext[:, sim._sl_road_ext], sim.n_sub, road)
     return road
 
