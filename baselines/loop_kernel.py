@@ -11,7 +11,8 @@ The law is :func:`baselines.adrc_floats.float_step` (eqs 31, 33–35 with fal; t
 constants and operation order; fal's square-root exponents as :func:`baselines.fal.fal`),
 the observer start :func:`baselines.adrc.observer_start`. The readings are those of the
 plain interface: the attitude as the map's measurement columns after each plant step, the
-applied forces (no servo lag: the saturated command), the jet force and pose of the step's
+applied forces (the saturated command, or with servo lag the lag states: ``rows[3]``), the
+jet force and pose of the step's
 start (held over the control step in the env's measurement), at a start the rates of the
 reading it starts from.
 """
@@ -155,7 +156,9 @@ def _law_range(i0: int, i1: int, width: int, c: np.ndarray, z: np.ndarray,
     zb, db, vb = np.empty((N_Z, width)), np.empty((3, width)), np.empty((3, width))
     tmp = np.empty((4, width))  # the law's scratch
     flagged = np.zeros(width, dtype=np.bool_)
-    u = inp[rows[0]:rows[0] + N_WHEELS]  # the applied forces: the law's reading, the plant's
+    # the applied forces the law reads: the plant's input u, or with servo lag its lag
+    # states (rows of x, updated by each plant step)
+    u = inp[rows[3]:rows[3] + N_WHEELS]
 
     for j0 in range(i0, i1, width):
         nb = min(width, i1 - j0)

@@ -98,25 +98,29 @@ def test_compiled_loop_equals_the_plant_rate_path(base: str, scenario: str) -> N
     {"n_envs": 8},
     {"road_sampling": "control_linear"},
     {"road_sampling": "control_linear", "n_envs": 40},
+    {"actuator_lag_s": 0.02},
+    {"actuator_lag_s": 0.02, "n_envs": 40},
+    {"actuator_lag_s": 0.02, "n_envs": LEAN_MIN_ENVS + 2},
+    {"n_envs": 5, "randomization": {"actuator_lag_s": (0.005, 0.04)}},
 ])
 def test_compiled_loop_equals_the_plant_rate_path_in_other_configurations(kwargs: dict
                                                                            ) -> None:
     """Across refills (chunk of 7) and resets, with per-truck maps (randomisation),
     saturating forces, a moving pose (MADRC's F_l·H changes from step to step), small vector
-    envs (a map per truck; one block of 8) and the control-linear road (alone and in
-    blocks)."""
+    envs (a map per truck; one block of 8), the control-linear road (alone and in blocks)
+    and servo lag (the law reads the lag states: alone, in blocks, with the narrow map, and
+    drawn per truck)."""
     looped = _rollout("madrc", True, steps=80, seeds=(1, 2), **kwargs)
     plain = _rollout("madrc", False, steps=80, seeds=(1, 2), **kwargs)
     assert _rel(looped, plain) < 1e-9
 
 
 @pytest.mark.parametrize("kwargs", [
-    {"actuator_lag_s": 0.02},
     {"sensors": "realistic"},
+    {"sensors": {"delay_steps": 2}},
 ])
 def test_configurations_outside_the_loop_take_the_plant_rate_path(kwargs: dict) -> None:
-    """The loop reads the applied force as the command and exact readings: servo lag and
-    sensor errors are the plain path's."""
+    """The loop reads exact readings: sensor errors and delays are the plain path's."""
     env = gym.make("FireTruckAttitude-v0", base_controller="madrc", **kwargs)
     assert not env.unwrapped.sim.linear_loop
 

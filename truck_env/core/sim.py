@@ -137,7 +137,6 @@ class TruckSim:
         own_law = loops_its_own_law(controller) and not getattr(
             controller, "preview_distances_m", ())
         self._linear_loop = (sensors.ideal and not max_delay_steps
-                             and not self.lagged
                              and (own_law or (controller is None and self.unilateral)))
         self.lean = self.n >= LEAN_MIN_ENVS if lean is None else bool(lean)
         self.completer = LeanCompleter(self.lay_c, self.spec, self._kt)

@@ -129,8 +129,10 @@ def loop_step(sim: TruckSim, residual: np.ndarray, ext: np.ndarray) -> np.ndarra
     if not np.vdot(base, base) <= MAX_FORCE_SQ:
         raise non_finite_forces(base, f"at env step {sim.t}")
     true_road = road[:, -N_WHEELS:]
-    if sim.lean:  # the last plant step's applied force: its command saturated, as the loop
-        applied = np.minimum(np.maximum(base + residual, -sim.lim), sim.lim)
+    if sim.lean:  # the last plant step's applied force: its command saturated, as the loop,
+        # or with servo lag the lag states
+        applied = out[:, N_STATE:N_STATE + N_WHEELS] if sim.lagged else \
+            np.minimum(np.maximum(base + residual, -sim.lim), sim.lim)
         out = sim.completer.complete(out, applied, ext[:, -1 - N_SIG:-1],
                                      fed if sim.unilateral else true_road, base,
                                      sim.static_tyre)
@@ -172,10 +174,12 @@ def loops_its_own_law(controller: object) -> bool:
 
 def loop_rows(sim: TruckSim) -> np.ndarray:
     """First rows of u, w and the road in the plant map (for ``run_linear_loop``): the wide
-    map's, or the narrow one's [x | u | w | road] (lean: no base rows)."""
+    map's, or the narrow one's [x | u | w | road] (lean: no base rows); then the row of the
+    applied forces a law reads: the command u, or with servo lag the lag states in x."""
     lay = sim.lay_p
     w0 = lay.base_in.start if sim.lean else lay.w.start
-    return np.array([lay.u.start, w0, w0 + N_JET], dtype=np.int64)
+    applied = N_STATE if sim.lagged else lay.u.start
+    return np.array([lay.u.start, w0, w0 + N_JET, applied], dtype=np.int64)
 
 
 def controller_previews(sim: TruckSim) -> np.ndarray:
