@@ -59,7 +59,7 @@ from .adrc_floats import N_FLOAT_CONSTANTS, float_constants, float_step
 from .base import Controller, PoseCache, matmul_rows
 from .fal import fal
 from .gains import LinearADRCGains, NonlinearADRCGains
-from .loop_kernel import N_Z, run_law_loop
+from .loop_kernel import LAW_ADRC, N_HELD, N_Z, run_law_loop
 
 DESIGN_MODELS = ("plant", "conventional")
 
@@ -247,8 +247,8 @@ class ADRCController(Controller):
                 raise ValueError(f"{self.name}: {self._kernel_consts.size} float constants, "
                                  f"the compiled loop reads {N_FLOAT_CONSTANTS}")
             # its state, start flags, jet terms and forces, reused by every call
-            self._loop_work = (np.zeros((n, N_Z)), np.zeros(n, dtype=bool), np.zeros((n, 3)),
-                               np.zeros((n, N_WHEELS)))
+            self._loop_work = (np.zeros((n, N_Z)), np.zeros(n, dtype=bool),
+                               np.zeros((n, N_HELD)), np.zeros((n, N_WHEELS)))
         z, start, d, base = self._loop_work
         if self._fast:  # the float backend's state and, for MADRC, F_l·H on floats
             z[0] = self._zf
@@ -256,17 +256,18 @@ class ADRCController(Controller):
             if self.jet_model:
                 h = self._jet_gain_floats(meas[0, I_POSE].tolist())
                 f_l = float(meas[0, I_JET_FORCE])
-                d[0] = (f_l * h[0], f_l * h[1], f_l * h[2])
+                d[0, :3] = (f_l * h[0], f_l * h[1], f_l * h[2])
         else:
             z[:] = self._z.transpose(2, 1, 0).reshape(n, 9)  # channel-major rows
             np.logical_and(self._pending, self._start_pending, out=start)
             self._pending[:] = False
             if self.jet_model:  # F_l·H (eq 30) at the measured pose, held over the step
                 np.multiply(self._h_batch(meas[:, I_POSE]).T, meas[:, I_JET_FORCE, None],
-                            out=d)
+                            out=d[:, :3])
         self._start_pending = False
-        run_law_loop(self._kernel_consts, z, start, d, x, meas, residual, w, road, plant_map,
-                     rows, n_sub, float(limit_n), I_ACTUATOR.start, tail, base, out, reach, fed)
+        run_law_loop(LAW_ADRC, self._kernel_consts, z, start, d, x, meas, residual, w, road,
+                     plant_map, rows, n_sub, float(limit_n), I_ACTUATOR.start, tail, base, out,
+                     reach, fed)
         if self._fast:
             self._zf = z[0].tolist()
         else:

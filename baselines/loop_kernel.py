@@ -1,20 +1,21 @@
 """A base controller's law in closed loop with the core's compiled plant loop (numba).
 
-Contract 2's optional ``run_linear_loop`` (docs/architecture.md) for the ADRC family: the
-env hands over its plant map of one plant step and the control step's inputs, and
-:func:`run_law_loop` runs the n calls of the law and the n plant steps in one compiled loop
-over the trucks (the plant's part is the core's, truck_env.core.plant_loop: blocks of trucks,
-truck last), where the plain interface costs n Python calls and n matrix products; the env
-gets each truck's output row back.
+Contract 2's optional ``run_linear_loop`` (docs/architecture.md) for the ADRC family and
+the LQR family (without preview): the env hands over its plant map of one plant step and
+the control step's inputs, and :func:`run_law_loop` runs the n calls of the law and the n
+plant steps in one compiled loop over the trucks (the plant's part is the core's,
+truck_env.core.plant_loop: blocks of trucks, truck last), where the plain interface costs n
+Python calls and n matrix products; the env gets each truck's output row back.
 
-The law is :func:`baselines.adrc_floats.float_step` (eqs 31, 33–35 with fal; the same
+The ADRC law is :func:`baselines.adrc_floats.float_step` (eqs 31, 33–35 with fal; the same
 constants and operation order; fal's square-root exponents as :func:`baselines.fal.fal`),
-the observer start :func:`baselines.adrc.observer_start`. The readings are those of the
-plain interface: the attitude as the map's measurement columns after each plant step, the
-applied forces (the saturated command, or with servo lag the lag states: ``rows[3]``), the
-jet force and pose of the step's
-start (held over the control step in the env's measurement), at a start the rates of the
-reading it starts from.
+the observer start :func:`baselines.adrc.observer_start`; the LQR law
+:meth:`baselines.lqr.LQRController.compute` (:func:`_lqr_block`). The readings are those of
+the plain interface: the attitude as the map's measurement columns after each plant step,
+the applied forces (the saturated command, or with servo lag the lag states: ``rows[3]``),
+the jet force and pose of the step's start (held over the control step in the env's
+measurement), at a start the rates of the reading it starts from; the LQR reads the plant
+state itself, which its sensors reconstruct exactly (:func:`baselines.lqr.state_reconstruction`).
 """
 
 from __future__ import annotations
@@ -36,6 +37,7 @@ from truck_env.core.plant_loop import (
     run_split,
 )
 from truck_env.physics.params import N_WHEELS
+from truck_env.physics.plant import N_STATE
 from truck_env.physics.sensors import I_RATES
 
 from .adrc_floats import N_CHANNEL_TERMS, N_PAIR_TERMS
@@ -49,6 +51,53 @@ N_Z = 9
 """Observer states: z1, z2, z3 of heave, pitch and roll."""
 _ROW = N_PAIR_TERMS // 3
 """Constants per row of B or T in ``c``: 3 wheel-pair sums, then 3 differences."""
+LAW_ADRC, LAW_LQR = 0, 1
+"""The laws :func:`run_law_loop` runs: the ADRC family's, or LQR with integral action."""
+N_HELD = N_WHEELS
+"""Per-truck terms held over a control step (``d``): ADRC's F_l·H (3), LQR's jet
+feedforward U_ff (6)."""
+N_LQR_STATES = N_STATE
+"""The plant states the LQR feeds back (its gains' columns; the lag states are not)."""
+
+
+def lqr_constants(dt_s: float, anti_windup_n: float, kx: np.ndarray,
+                  kxi: np.ndarray) -> np.ndarray:
+    """LQR's ``c`` for :func:`run_law_loop`: [dt [s], anti-windup limit [N], K_x (6 × 18)
+    row by row, K_ξ (6 × 3) row by row], U = K_x·x + K_ξ·ξ (+ U_ff)."""
+    return np.concatenate(([dt_s, anti_windup_n], np.ravel(kx), np.ravel(kxi)))
+
+
+@numba.njit(cache=True)
+def _lqr_block(nb: int, c: np.ndarray, xi: np.ndarray, x: np.ndarray, y: np.ndarray,
+               ff: np.ndarray, out: np.ndarray) -> None:
+    """One call of :meth:`baselines.lqr.LQRController.compute` for the trucks t < nb of a
+    block: forces [N] U = K_x·x + K_ξ·ξ + U_ff into ``out`` (6), from the plant state ``x``
+    (its first 18 rows: the state the sensors reconstruct exactly), the integrals ``xi`` (3)
+    of the attitude ``y`` [m, rad] (3), advanced by dt·y unless a force exceeds the
+    anti-windup limit (conditional integration); ``c`` :func:`lqr_constants`."""
+    dt, aw = c[0], c[1]
+    k0 = 2 + N_WHEELS * N_LQR_STATES
+    for a in range(N_WHEELS):
+        for t in range(nb):
+            out[a, t] = 0.0
+        for b in range(N_LQR_STATES):
+            g = c[2 + N_LQR_STATES * a + b]
+            for t in range(nb):
+                out[a, t] += g * x[b, t]
+        for k in range(3):
+            g = c[k0 + 3 * a + k]
+            for t in range(nb):
+                out[a, t] += g * xi[k, t]
+        for t in range(nb):
+            out[a, t] += ff[a, t]
+    for t in range(nb):
+        held = False
+        for a in range(N_WHEELS):
+            if not -aw <= out[a, t] <= aw:
+                held = True
+        if not held:
+            for k in range(3):
+                xi[k, t] += dt * y[k, t]
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -143,7 +192,7 @@ def _start_block(c: np.ndarray, z: np.ndarray, u: np.ndarray, d: np.ndarray, t: 
 
 
 @numba.njit(cache=True, nogil=True)
-def _law_range(i0: int, i1: int, width: int, c: np.ndarray, z: np.ndarray,
+def _law_range(i0: int, i1: int, width: int, law: int, c: np.ndarray, z: np.ndarray,
                start: np.ndarray, d: np.ndarray, x: np.ndarray, meas: np.ndarray,
                r: np.ndarray, w: np.ndarray, road: np.ndarray, wp: np.ndarray,
                rows: np.ndarray, n_sub: int, lim: float, act0: int, tail: np.ndarray,
@@ -153,7 +202,7 @@ def _law_range(i0: int, i1: int, width: int, c: np.ndarray, z: np.ndarray,
     s = x.shape[1]
     inp, nxt, res, yb, rb, fb = block_arrays(wp, s, width)
     adv, fin = block_maps(wp, rows, s, width)
-    zb, db, vb = np.empty((N_Z, width)), np.empty((3, width)), np.empty((3, width))
+    zb, db, vb = np.empty((N_Z, width)), np.empty((N_HELD, width)), np.empty((3, width))
     tmp = np.empty((4, width))  # the law's scratch
     flagged = np.zeros(width, dtype=np.bool_)
     # the applied forces the law reads: the plant's input u, or with servo lag its lag
@@ -168,7 +217,7 @@ def _law_range(i0: int, i1: int, width: int, c: np.ndarray, z: np.ndarray,
             i = j0 + t
             for a in range(N_Z):
                 zb[a, t] = z[i, a]
-            for a in range(3):
+            for a in range(N_HELD):
                 db[a, t] = d[i, a]
             flagged[t] = False
             if start[i]:  # observer_start: z1 = y, z2 = rate, then z3
@@ -177,7 +226,10 @@ def _law_range(i0: int, i1: int, width: int, c: np.ndarray, z: np.ndarray,
                     zb[3 * ch + 1, t] = meas[i, _RATE + ch]
                 _start_block(c, zb, u, db, t)
         for j in range(n_sub):
-            _law_block(nb, c, zb, yb, u, db, vb, fb, tmp)
+            if law == LAW_ADRC:
+                _law_block(nb, c, zb, yb, u, db, vb, fb, tmp)
+            else:
+                _lqr_block(nb, c, zb, inp, yb, db, fb)
             for t in range(nb):
                 ss = 0.0
                 for a in range(N_WHEELS):
@@ -198,7 +250,7 @@ def _law_range(i0: int, i1: int, width: int, c: np.ndarray, z: np.ndarray,
                     base_out[j0 + t, a] = fb[a, t]
 
 
-def run_law_loop(c: np.ndarray, z: np.ndarray, start: np.ndarray, d: np.ndarray,
+def run_law_loop(law: int, c: np.ndarray, z: np.ndarray, start: np.ndarray, d: np.ndarray,
                  x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
                  road: np.ndarray, wp: np.ndarray, rows: np.ndarray, n_sub: int, lim: float,
                  act0: int, tail: np.ndarray, base_out: np.ndarray, out: np.ndarray,
@@ -206,12 +258,14 @@ def run_law_loop(c: np.ndarray, z: np.ndarray, start: np.ndarray, d: np.ndarray,
     """Every truck one control step: n_sub calls of the law and n_sub plant steps.
 
     The plant's arguments are those of :func:`truck_env.core.plant_loop.run_plant` (``r``
-    the residual [N]); ``c`` the law's constants (adrc_floats.N_FLOAT_CONSTANTS), ``z``
-    (N, 9) the observer states (updated), ``start`` (N,) whose observer starts from this
-    reading, ``d`` (N, 3) the jet terms F_l·H held over the step. Writes the output rows to
+    the residual [N]); ``law`` LAW_ADRC or LAW_LQR, ``c`` its constants
+    (adrc_floats.N_FLOAT_CONSTANTS, or :func:`lqr_constants`), ``z`` (N, 9) the law's states
+    (updated: the observer's, or in the first 3 columns LQR's integrals), ``start`` (N,)
+    whose observer starts from this reading (ADRC), ``d`` (N, 6) the terms held over the
+    step (ADRC's F_l·H in the first 3 columns, LQR's U_ff). Writes the output rows to
     ``out`` and the last call's forces [N] to ``base_out`` (N, 6), or a call's forces that
     were non-finite or beyond 1e30 N, for the env's check."""
     n = x.shape[0]
     width = block_width(n, wp.shape[0])
-    run_split(_law_range, n, width, c, z, start, d, x, meas, r, w, road, wp, rows, n_sub, lim,
-              act0, tail, base_out, out, reach, fed, block=width)
+    run_split(_law_range, n, width, law, c, z, start, d, x, meas, r, w, road, wp, rows, n_sub,
+              lim, act0, tail, base_out, out, reach, fed, block=width)

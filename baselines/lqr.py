@@ -41,6 +41,7 @@ from truck_env.physics.plant import (
     stiffness_matrix,
 )
 from truck_env.physics.sensors import (
+    I_ACTUATOR,
     I_ATTITUDE,
     I_JET_FORCE,
     I_POSE,
@@ -53,6 +54,7 @@ from truck_env.physics.spray import BoomPose, jet_lever_arms
 
 from .base import Controller, PoseCache, matmul_rows
 from .gains import LQRGains
+from .loop_kernel import LAW_LQR, N_HELD, N_Z, lqr_constants, run_law_loop
 
 
 def state_reconstruction(params: TruckParams) -> np.ndarray:
@@ -135,6 +137,7 @@ class LQRController(Controller):
         self._kx_used = np.ascontiguousarray(self._kx_meas[self._cols])
         self._kxi = -self.K[:, N_STATE:].T.copy()  # 3 × 6
         self._ff = PoseCache(partial(_feedforward, params.boom, jet_feedforward_map(params).T))
+        self._loop: tuple[np.ndarray, ...] = ()  # run_linear_loop's constants and buffers
         self.reset()
 
     def reset(self, mask: np.ndarray | None = None) -> None:
@@ -149,6 +152,33 @@ class LQRController(Controller):
 
     def set_state(self, state: np.ndarray) -> None:
         self._xi = self._check_state(state).copy()
+
+    # ------------------------------------------------- compiled closed loop (Contract 2, opt.)
+    def run_linear_loop(self, plant_map: np.ndarray, rows: np.ndarray, meas: np.ndarray,
+                        x: np.ndarray, residual: np.ndarray, w: np.ndarray, road: np.ndarray,
+                        n_sub: int, limit_n: float, tail: np.ndarray, out: np.ndarray,
+                        reach: np.ndarray, fed: np.ndarray) -> np.ndarray:
+        """A whole control step, the n calls and the n plant steps, in one compiled loop
+        (:func:`baselines.loop_kernel.run_law_loop` with LAW_LQR): the feedback on the plant
+        state, which the sensors reconstruct exactly (:func:`state_reconstruction`), so the
+        forces equal :meth:`compute`'s to rounding; the jet feedforward at the step's
+        measured pose and jet force, held over it as in the measurement. Writes each truck's
+        output row into ``out``; returns the last call's forces [N] (overwritten by the next
+        call)."""
+        n = self.n_envs
+        if not self._loop:  # constants and buffers: law states, start flags, U_ff, forces
+            c = lqr_constants(self.dt_s, self.gains.anti_windup_limit_n,
+                              -self.K[:, :N_STATE], -self.K[:, N_STATE:])
+            self._loop = (c, np.zeros((n, N_Z)), np.zeros(n, dtype=bool),
+                          np.zeros((n, N_HELD)), np.zeros((n, N_WHEELS)))
+        c, z, start, ff, base = self._loop
+        z[:, :N_BODY] = self._xi
+        if self.feedforward:
+            np.multiply(meas[:, I_JET_FORCE, None], self._ff(meas[:, I_POSE]), out=ff)
+        run_law_loop(LAW_LQR, c, z, start, ff, x, meas, residual, w, road, plant_map, rows,
+                     n_sub, float(limit_n), I_ACTUATOR.start, tail, base, out, reach, fed)
+        self._xi[:] = z[:, :N_BODY]
+        return base
 
     def compute(self, meas: np.ndarray) -> np.ndarray:
         """Desired forces (n_envs, 6) [N]: U = −K [x̂; ξ] (+ U_ff), then ξ ← ξ + dt·y.

@@ -17,7 +17,7 @@ from truck_env.core.lean import LEAN_MIN_ENVS
 from truck_env.core.plant_loop import PARALLEL_FROM
 from truck_env.physics.plant import N_STATE
 
-LOOPED = ("passive", "adrc", "madrc", "conventional", "ladrc", "lmadrc")
+LOOPED = ("passive", "adrc", "madrc", "conventional", "ladrc", "lmadrc", "lqr", "lqr_ff")
 
 
 class _Plain:
@@ -116,6 +116,21 @@ def test_compiled_loop_equals_the_plant_rate_path_in_other_configurations(kwargs
 
 
 @pytest.mark.parametrize("kwargs", [
+    {"force_limit_n": 8000.0, "controller_kwargs": {"anti_windup_limit_n": 3000.0}},
+    {"scenario": "monitor_sweep"},
+    {"actuator_lag_s": 0.02, "n_envs": 40},
+    {"n_envs": 5, "randomization": {}},
+])
+def test_the_lqr_loop_equals_its_plant_rate_path(kwargs: dict) -> None:
+    """LQR with jet feedforward: the integrators held while a force exceeds the limit (a
+    low anti-windup limit: they hold on some plant steps), a moving pose (U_ff changes from
+    step to step), servo lag in blocks and a map per truck."""
+    looped = _rollout("lqr_ff", True, steps=80, seeds=(1, 2), **kwargs)
+    plain = _rollout("lqr_ff", False, steps=80, seeds=(1, 2), **kwargs)
+    assert _rel(looped, plain) < 1e-9
+
+
+@pytest.mark.parametrize("kwargs", [
     {"sensors": "realistic"},
     {"sensors": {"delay_steps": 2}},
 ])
@@ -154,20 +169,23 @@ def test_without_a_controller_unilateral_tyres_take_the_cores_plant_loop(n_envs:
 
 
 def test_controllers_without_a_loop_take_the_plain_path() -> None:
-    env = gym.make("FireTruckAttitude-v0", base_controller="lqr")
+    """Preview-LQR reads the road ahead, which the loop does not carry."""
+    env = gym.make("FireTruckAttitude-v0", base_controller="preview_lqr")
     assert not env.unwrapped.sim.linear_loop
 
 
+@pytest.mark.parametrize("base", ["madrc", "lqr_ff"])
 @pytest.mark.parametrize("n", [40, PARALLEL_FROM + 3])
-def test_batches_loop_in_blocks_with_the_map_of_their_size(n: int) -> None:
+def test_batches_loop_in_blocks_with_the_map_of_their_size(n: int, base: str) -> None:
     """From plant_loop.BLOCKS_FROM trucks on a shared map runs in blocks, from
     PARALLEL_FROM on in parts over threads; from LEAN_MIN_ENVS on
-    with the narrow map, completed as on the plain path. The plain path is the reference."""
-    sim = gym.make_vec("FireTruckAttitude-v0", num_envs=n, base_controller="madrc",
+    with the narrow map, completed as on the plain path; the ADRC and the LQR law. The plain
+    path is the reference."""
+    sim = gym.make_vec("FireTruckAttitude-v0", num_envs=n, base_controller=base,
                        vectorization_mode="vector_entry_point").unwrapped.sim
     assert sim.linear_loop and sim.lean == (n >= LEAN_MIN_ENVS) and not sim.per_truck
-    looped = _rollout("madrc", True, steps=30, n_envs=n)
-    plain = _rollout("madrc", False, steps=30, n_envs=n)
+    looped = _rollout(base, True, steps=30, n_envs=n)
+    plain = _rollout(base, False, steps=30, n_envs=n)
     assert _rel(looped, plain) < 1e-9
 
 

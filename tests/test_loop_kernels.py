@@ -13,6 +13,8 @@ import truck_env  # noqa: F401  (registers the env)
 from baselines.adrc_floats import float_step
 from baselines.fal import fal, zone_slope
 from baselines.loop_kernel import (
+    LAW_ADRC,
+    N_HELD,
     _fal_pass,
     _law_block,
     _law_range,
@@ -107,8 +109,10 @@ def _loop_args(n_envs: int, unilateral: bool) -> tuple[list, list]:
              rng.uniform(-2e4, 2e4, (n_envs, N_WHEELS)), ext[:, :N_JET].copy(),
              ext[:, N_JET:N_JET + N_WHEELS * n_sub].copy(), w_plant, sim._loop_rows, n_sub,
              float(sim.lim), I_ACTUATOR.start, ext[:, -1 - N_SIG:].copy()]
-    law = [c, rng.normal(0.0, 1e-3, (n_envs, 9)), start, rng.normal(0.0, 1e-2, (n_envs, 3)),
-           *plant, np.zeros((n_envs, 6))]
+    held = np.zeros((n_envs, N_HELD))
+    held[:, :3] = rng.normal(0.0, 1e-2, (n_envs, 3))  # ADRC's jet terms F_l·H
+    law = [LAW_ADRC, c, rng.normal(0.0, 1e-3, (n_envs, 9)), start, held, *plant,
+           np.zeros((n_envs, 6))]
     # unilateral: a reach of 0.1 mm (instead of the static deflection) lifts the wheels
     # that are more than that above the road, so the effective road differs from the true
     tyres = [np.full((n_envs, N_WHEELS), 1e-4) if unilateral else no,
@@ -133,7 +137,7 @@ def test_the_plant_loop_in_threads_gives_the_bits_of_one_thread_in_any_block_wid
     law, plant = _loop_args(n_envs, unilateral)
     # the arrays the loops write: z, forces, output rows, fed road; output rows, fed road
     for kernel, args, kept, rows_out, road_arg in (
-            (_law_range, law, (1, 15, 16, 18), 16, 8),
+            (_law_range, law, (2, 16, 17, 19), 17, 9),
             (_plant_range, plant, (11, 13), 11, 4)):
         by_width = []
         for width in (1, WIDTH):
@@ -166,10 +170,10 @@ def test_a_truck_with_overflowing_forces_leaves_the_other_trucks_of_its_block_al
     clean = _copies(law)
     _law_range(0, n_envs, WIDTH, *clean)
     poisoned = _copies(law)
-    assert not law[2][1]  # truck 1 keeps its observer state (no start from the reading)
-    poisoned[1][1] = 1e308  # truck 1's observer: its forces overflow
+    assert not law[3][1]  # truck 1 keeps its observer state (no start from the reading)
+    poisoned[2][1] = 1e308  # truck 1's observer: its forces overflow
     _law_range(0, n_envs, WIDTH, *poisoned)
-    out = 16  # the output rows' argument
+    out = 17  # the output rows' argument
     assert not np.isfinite(poisoned[out][1]).all()
     others = np.arange(n_envs) != 1  # truck WIDTH + 1 sits in its column of the next block
     np.testing.assert_array_equal(poisoned[out][others], clean[out][others])
