@@ -18,7 +18,8 @@ imported (the numbers printed say which setting was used).
 
 Rows "control_linear" use the opt-in ``road_sampling="control_linear"`` (road sampled at the
 control-step boundaries, linear in between: 2 samples per wheel and step instead of 10); the
-default rows use the exact plant-rate road. All medians are printed again in one table.
+default rows use the exact plant-rate road. Rows "LQR+FF base" and "20 ms lag" time the
+other configurations the compiled loop runs. All medians are printed again in one table.
 """
 
 from __future__ import annotations
@@ -140,6 +141,13 @@ def main() -> None:
                                                **scen, **uni), int(3000 * q), r)
         report(f"FireTruckAttitude-v0 single, {'MADRC base' if base else 'no base'}, "
                "unilateral", rate)
+    # the other looped configurations: the LQR law, and MADRC with a servo lag
+    others = (("LQR+FF base", {"base_controller": "lqr_ff"}),
+              ("MADRC base, 20 ms lag", {"base_controller": "madrc", "actuator_lag_s": 0.02}))
+    for name, kw in others:
+        rate = _single(lambda k=kw: gym.make("FireTruckAttitude-v0", **scen, **k),
+                       int(3000 * q), r)
+        report(f"FireTruckAttitude-v0 single, {name}", rate)
     lin = {"road_sampling": "control_linear"}
     single_l = _single(lambda: gym.make("FireTruckAttitude-v0", **scen, **lin),
                        int(20000 * q), r)
@@ -168,6 +176,9 @@ def main() -> None:
         rate = _vector(4096, steps, r, base_controller=base, tyre_contact="unilateral",
                        blas_threads=vblas, **scen)
         report(f"vector N=4096, {'MADRC base' if base else 'no base'}, unilateral", rate)
+    for name, kw in others:
+        rate = _vector(4096, max(60, int(60 * q)), r, blas_threads=vblas, **scen, **kw)
+        report(f"vector N=4096, {name}", rate)
     reset = _reset_time(256, r, blas_threads=vblas, **scen)
     report("reset with domain randomisation, N=256 [trucks/s]", 1.0 / reset,
            f"{reset * 1e3:.2f} ms per truck; " + _verdict(1.0 / reset, 1.0 / TARGET_RESET_S,
