@@ -74,7 +74,8 @@ def _lqr_block(nb: int, c: np.ndarray, xi: np.ndarray, x: np.ndarray, y: np.ndar
     block: forces [N] U = K_x·x + K_ξ·ξ + U_ff into ``out`` (6), from the plant state ``x``
     (its first 18 rows: the state the sensors reconstruct exactly), the integrals ``xi`` (3)
     of the attitude ``y`` [m, rad] (3), advanced by dt·y unless a force exceeds the
-    anti-windup limit (conditional integration); ``c`` :func:`lqr_constants`."""
+    anti-windup limit (conditional integration; a NaN force holds them too, and the env
+    raises on it); ``c`` :func:`lqr_constants`."""
     dt, aw = c[0], c[1]
     k0 = 2 + N_WHEELS * N_LQR_STATES
     for a in range(N_WHEELS):
@@ -266,6 +267,10 @@ def run_law_loop(law: int, c: np.ndarray, z: np.ndarray, start: np.ndarray, d: n
     ``out`` and the last call's forces [N] to ``base_out`` (N, 6), or a call's forces that
     were non-finite or beyond 1e30 N, for the env's check."""
     n = x.shape[0]
+    # numba checks no bounds: the layouts the loop indexes
+    if rows.shape != (4,) or d.shape != (n, N_HELD) or z.shape != (n, N_Z):
+        raise ValueError(f"run_law_loop: rows {rows.shape} (need (4,)), d {d.shape} (need "
+                         f"({n}, {N_HELD})), z {z.shape} (need ({n}, {N_Z}))")
     width = block_width(n, wp.shape[0])
     run_split(_law_range, n, width, law, c, z, start, d, x, meas, r, w, road, wp, rows, n_sub,
               lim, act0, tail, base_out, out, reach, fed, block=width)

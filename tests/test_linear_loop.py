@@ -16,6 +16,7 @@ from truck_env.core.fused import Layout
 from truck_env.core.lean import LEAN_MIN_ENVS
 from truck_env.core.plant_loop import PARALLEL_FROM
 from truck_env.physics.plant import N_STATE
+from truck_env.physics.sensors import I_ATTITUDE
 
 LOOPED = ("passive", "adrc", "madrc", "conventional", "ladrc", "lmadrc", "lqr", "lqr_ff")
 
@@ -128,6 +129,30 @@ def test_the_lqr_loop_equals_its_plant_rate_path(kwargs: dict) -> None:
     looped = _rollout("lqr_ff", True, steps=80, seeds=(1, 2), **kwargs)
     plain = _rollout("lqr_ff", False, steps=80, seeds=(1, 2), **kwargs)
     assert _rel(looped, plain) < 1e-9
+    if "controller_kwargs" in kwargs:  # the case is not vacuous: the integrators held
+        assert _held_calls("lqr_ff", steps=80, **kwargs) > 0
+
+
+def _held_calls(base: str, steps: int, **kwargs: object) -> int:
+    """Plant-rate calls of ``base`` (plain path, single env, seed 1) after which its
+    integrators had not moved: the anti-windup held them."""
+    env = gym.make("FireTruckAttitude-v0", base_controller=_plain(base), **kwargs)
+    inner = env.unwrapped.sim.controller._inner
+    compute, held = inner.compute, [0]
+
+    def counting(meas: np.ndarray) -> np.ndarray:
+        before = inner.get_state()
+        forces = compute(meas)
+        moving = bool(np.any(meas[:, I_ATTITUDE] != 0.0))  # an integrator that can move
+        held[0] += int(moving and np.array_equal(inner.get_state(), before))
+        return forces
+
+    inner.compute = counting
+    rng = np.random.default_rng(1)
+    env.reset(seed=1)
+    for _ in range(steps):
+        env.step(rng.uniform(-0.6, 0.6, env.action_space.shape).astype(np.float32))
+    return held[0]
 
 
 @pytest.mark.parametrize("kwargs", [

@@ -9,16 +9,19 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
+import baselines
 import truck_env  # noqa: F401  (registers the env)
 from baselines.adrc_floats import float_step
 from baselines.fal import fal, zone_slope
 from baselines.loop_kernel import (
     LAW_ADRC,
+    LAW_LQR,
     N_HELD,
     _fal_pass,
     _law_block,
     _law_range,
     _start_block,
+    lqr_constants,
 )
 from truck_env.core.fused import N_SIG
 from truck_env.core.plant_loop import (
@@ -31,7 +34,7 @@ from truck_env.core.plant_loop import (
     run_split,
 )
 from truck_env.physics.params import N_WHEELS
-from truck_env.physics.plant import N_JET
+from truck_env.physics.plant import N_JET, N_STATE
 from truck_env.physics.sensors import I_ACTUATOR, I_ATTITUDE, I_RATES, N_MEAS
 
 
@@ -90,10 +93,11 @@ def test_the_compiled_fal_is_the_batched_fal(tau: float) -> None:
         np.testing.assert_array_equal(got, fal(e, tau, delta))
 
 
-def _loop_args(n_envs: int, unilateral: bool) -> tuple[list, list]:
+def _loop_args(n_envs: int, unilateral: bool) -> tuple[list, list, list]:
     """The law loop's arguments (after ``width``) on the env's plant map (wide below
     LEAN_MIN_ENVS trucks, narrow from there on), after a few steps of a random-action
-    rollout, with every 5th truck starting its observer; and the plant loop's."""
+    rollout, with every 5th truck starting its observer; the plant loop's; and the law
+    loop's with the LQR law (random integrals and feedforward)."""
     env, c, _ = _madrc(n_envs)
     sim = env.unwrapped.sim
     rng = np.random.default_rng(5)
@@ -113,12 +117,19 @@ def _loop_args(n_envs: int, unilateral: bool) -> tuple[list, list]:
     held[:, :3] = rng.normal(0.0, 1e-2, (n_envs, 3))  # ADRC's jet terms F_l·H
     law = [LAW_ADRC, c, rng.normal(0.0, 1e-3, (n_envs, 9)), start, held, *plant,
            np.zeros((n_envs, 6))]
+    lqr = baselines.make_controller("lqr_ff", sim.params, sim.dt, n_envs)
+    c_lqr = lqr_constants(lqr.dt_s, lqr.gains.anti_windup_limit_n, -lqr.K[:, :N_STATE],
+                          -lqr.K[:, N_STATE:])
+    xi = np.zeros((n_envs, 9))
+    xi[:, :3] = rng.normal(0.0, 1e-3, (n_envs, 3))
+    law_lqr = [LAW_LQR, c_lqr, xi, np.zeros(n_envs, dtype=bool),
+               rng.normal(0.0, 1e3, (n_envs, N_HELD)), *plant, np.zeros((n_envs, 6))]
     # unilateral: a reach of 0.1 mm (instead of the static deflection) lifts the wheels
     # that are more than that above the road, so the effective road differs from the true
     tyres = [np.full((n_envs, N_WHEELS), 1e-4) if unilateral else no,
              np.zeros((n_envs, N_WHEELS)) if unilateral else no]
     out = np.zeros((n_envs, w_plant.shape[2]))
-    return [*law, out, *tyres], [*plant, out, *tyres]
+    return [*law, out, *tyres], [*plant, out, *tyres], [*law_lqr, out, *tyres]
 
 
 def _copies(args: list) -> list:
@@ -133,11 +144,12 @@ def test_the_plant_loop_in_threads_gives_the_bits_of_one_thread_in_any_block_wid
     bits as in one part, for blocks of one truck (the map's rows in order) and of WIDTH (BLAS
     products: the same calls in either case); and blocks of one against blocks of WIDTH to
     rounding (BLAS sums in its own order), with the law and without (wide map at WIDTH + 5
-    trucks, narrow and threads at PARALLEL_FROM + 7)."""
-    law, plant = _loop_args(n_envs, unilateral)
+    trucks, narrow and threads at PARALLEL_FROM + 7); the ADRC and the LQR law."""
+    law, plant, law_lqr = _loop_args(n_envs, unilateral)
     # the arrays the loops write: z, forces, output rows, fed road; output rows, fed road
     for kernel, args, kept, rows_out, road_arg in (
             (_law_range, law, (2, 16, 17, 19), 17, 9),
+            (_law_range, law_lqr, (2, 16, 17, 19), 17, 9),
             (_plant_range, plant, (11, 13), 11, 4)):
         by_width = []
         for width in (1, WIDTH):
@@ -166,7 +178,7 @@ def test_a_truck_with_overflowing_forces_leaves_the_other_trucks_of_its_block_al
     (which multiplies them by the map's zeros) does not turn one truck's inf into NaN for
     the truck in the same column of the next block."""
     n_envs = WIDTH + 5  # two blocks, wide map
-    law, _ = _loop_args(n_envs, False)
+    law, *_ = _loop_args(n_envs, False)
     clean = _copies(law)
     _law_range(0, n_envs, WIDTH, *clean)
     poisoned = _copies(law)
@@ -190,7 +202,7 @@ def test_blocks_are_as_even_as_they_can_be(n: int, width: int) -> None:
 def test_blocks_wider_than_one_truck_refuse_a_map_per_truck() -> None:
     """A block holds one map entry for all its trucks: with a map per truck only blocks of
     one are right, and a wider block raises (also from a thread of run_split)."""
-    _, plant = _loop_args(PARALLEL_FROM + 7, False)
+    _, plant, _ = _loop_args(PARALLEL_FROM + 7, False)
     plant[5] = np.repeat(plant[5], PARALLEL_FROM + 7, axis=0)  # one map per truck
     with pytest.raises(ValueError, match="blocks of one truck"):
         _plant_range(0, PARALLEL_FROM + 7, WIDTH, *_copies(plant))

@@ -289,8 +289,9 @@ def run_plant(x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
     column ``act0``); ``w`` (N, 3) the held jet input; ``road`` (N, 6·n_sub) the road at each
     plant step [m]; ``tail`` (N, 7) [sig | 1] at the step's end; ``wp`` (K, n_in, n_out) the
     plant map (module docstring; K = 1 shared or K = N per truck), ``rows`` its first rows of
-    u, w and road; ``reach`` (N, 6) the static tyre deflections δ0 [m] with unilateral tyres
-    (the road fed last into ``fed`` (N, 6)) or empty. Writes each truck's output row to
+    u, w and road (and the applied forces' row, which only a law reads); ``reach`` (N, 6)
+    the static tyre deflections δ0 [m] with unilateral tyres (the road fed last into
+    ``fed`` (N, 6)) or empty. Writes each truck's output row to
     ``out``."""
     n = x.shape[0]
     width = block_width(n, wp.shape[0])

@@ -105,7 +105,7 @@ def loop_step(sim: TruckSim, residual: np.ndarray, ext: np.ndarray) -> np.ndarra
     """A control step wholly in a compiled loop: the controller's ``run_linear_loop``
     (Contract 2), or without a controller the core's plant loop (:mod:`.plant_loop`): (N, n_out).
     With the wide plant map the loop yields the whole output row (the single env's hot path
-    with an ADRC-family base controller), with the narrow one (lean) [x⁺ | linear meas], which
+    with a looped base controller), with the narrow one (lean) [x⁺ | linear meas], which
     the completer fills in as on the plain path; with unilateral tyres the loop feeds the
     effective road and the outputs are then rewritten from the true one
     (:mod:`truck_env.core.contact`)."""
