@@ -15,11 +15,12 @@ Results: a threaded product may sum in another order than a serial one (OpenBLAS
 work among threads, and its edge blocks use other kernels). Inside the limiter every product
 of the vector env — its construction, resets and steps — runs on ``blas_threads`` threads
 whatever ``OPENBLAS_NUM_THREADS`` says, so its results do not depend on the machine's thread
-setting (``tests/test_blas_threads.py`` compares 1 and 2 threads bit for bit). The single env
-does not limit BLAS (a limiter per step would cost ~1 µs of its ~30 µs); its products are
-below OpenBLAS's threading thresholds except the per-chunk refill's, so its results may
-differ with the thread count at rounding level (the same test bounds that by one float32 ulp
-of the observation).
+setting (``tests/test_blas_threads.py`` compares 1 and 2 threads bit for bit). The single
+env's products are below OpenBLAS's threading thresholds except its per-chunk refill's,
+which it runs inside a limiter of one thread (once per chunk; one per step would cost ~1 µs
+of its ~15 µs): otherwise OpenBLAS's workers spin after each refill and the process takes
+two cores (measured: 64k steps/s on 2.0 cores, 71k on 1.0 with the limiter; the same test
+compares its observations bit for bit too).
 """
 
 from __future__ import annotations

@@ -35,6 +35,7 @@ from ..physics.sensors import (
     MEAS_SCALE,
     N_MEAS,
 )
+from .blas import BlasThreads
 from .checks import MAX_FORCE_SQ, checked_forces, non_finite_forces, non_finite_state
 from .fused import N_SIG
 from .one_row import fold_row, row_terms
@@ -75,6 +76,10 @@ class OneTruck:
         self.w_xub: np.ndarray | None = None     # plain plant map rows [x | u | base]
         self.w_u: np.ndarray | None = None       # plant map rows [u] (the residual's part)
         self.inp_xub = np.zeros(self.s + 2 * N_WHEELS)  # [x | u | base] of the plain map
+        # the refill's products are the single env's only ones above OpenBLAS's threading
+        # threshold: on more threads its workers spin after each refill, and the process
+        # took 2.0 cores for 1.0 (measured: 64k steps/s on 2.0 cores, 71k on 1.0)
+        self.blas = BlasThreads(1)
         self.width = self.s + N_MEAS  # [x⁺ | meas]: what an intermediate plant step yields
         self.rows = (np.zeros(self.width), np.zeros(self.width))  # substeps_one's work rows
         self.row_meas = tuple(r[None, self.s:] for r in self.rows)  # their meas, (1, 31)
@@ -114,7 +119,8 @@ class OneTruck:
             pre = self.pre
             if pre is None or pre.shape != (sim.k_chunk, w.shape[1]):
                 pre = self.pre = np.zeros((sim.k_chunk, w.shape[1]))
-            np.matmul(sim.ext_buf[slot0:, 0], w[s + N_WHEELS:], out=pre[slot0:])
+            with self.blas:
+                np.matmul(sim.ext_buf[slot0:, 0], w[s + N_WHEELS:], out=pre[slot0:])
             return
         lay = sim.lay_p
         w = sim._w_plant if not sim.per_truck else sim._w_plant[0]
@@ -136,9 +142,11 @@ class OneTruck:
         pre = self.pre_sub
         if pre is None or pre.shape != (sim.k_chunk, n, w.shape[1]):
             pre = self.pre_sub = np.zeros((sim.k_chunk, n, w.shape[1]))
-        for j in range(n):
-            tail = tail_next if j == n - 1 else tail_now
-            np.matmul(np.hstack((ext[:, :N_JET], roads[j], tail)), w_ext, out=pre[slot0:, j])
+        with self.blas:
+            for j in range(n):
+                tail = tail_next if j == n - 1 else tail_now
+                np.matmul(np.hstack((ext[:, :N_JET], roads[j], tail)), w_ext,
+                          out=pre[slot0:, j])
 
 
 
