@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import truck_env  # noqa: F401  (registers the env)
+from truck_env.core.fused import MARGIN_LIFT, MARGIN_TRANSFER
 from truck_env.physics.params import TruckParams
 from truck_env.physics.plant import N_BODY, N_DOF, N_STATE, discretise, mechanical_energy
 from truck_env.physics.tyre_contact import (
@@ -98,7 +99,55 @@ def test_a_truck_with_every_wheel_in_the_air_is_no_rollover_and_lands() -> None:
         _, _, term, _, info = env.step(np.zeros(6))
         loads.append(sim.tyre[0].copy())
         assert not term, info["termination"]
+        if len(loads) == 1:  # the closed form of the outputs with no load at all
+            _, lift, transfer = _contact_reference(sim)
+            np.testing.assert_array_equal(sim.out[:, sim._sl_margin][:, MARGIN_TRANSFER],
+                                          transfer)
+            np.testing.assert_array_equal(sim.out[:, sim._sl_margin][:, MARGIN_LIFT], lift)
     assert np.all(loads[0] == 0.0) and np.all(loads[-1] > 0.0)
+
+
+def _contact_reference(sim) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The closed form of the unilateral outputs from the state and the true road: the loads
+    max(0, F0 − k_t (z_w − z_r)), the wheel-lift margins and the load-transfer margins
+    (−r·ΣF0 for a truck with no load at all)."""
+    lim = sim.limits
+    loads = tyre_loads_n(sim.static_tyre, sim._kt, sim.x[:, N_BODY:N_DOF], sim.road_last,
+                         unilateral=True)
+    left, right = loads[:, 0::2].sum(axis=1), loads[:, 1::2].sum(axis=1)
+    total = left + right
+    transfer = np.stack((left - right, right - left), axis=1) \
+        - lim.max_load_transfer_ratio * total[:, None]
+    air = total <= 0.0
+    transfer[air] = -lim.max_load_transfer_ratio * sim.static_tyre[air].sum(axis=1)[:, None]
+    return loads, lim.min_tyre_force_n - loads, transfer
+
+
+@pytest.mark.parametrize("base", [None, "madrc"])
+def test_lifted_wheels_outputs_are_the_closed_form(base: str | None) -> None:
+    """Law: a tyre carries no tension, so each output of a step with a wheel in the air (its
+    load, the lift margin, the rollover check's load transfer) is the closed form of the
+    state over the true road: the compiled rewrite of the fused outputs checked step by step
+    over the tall bump, in the single env and at N = 3 (trucks on and off the road)."""
+    kw = {"scenario": "bump_two_sides", "scenario_kwargs": TALL_BUMP,
+          "tyre_contact": "unilateral", "base_controller": base}
+    single = gym.make(ENV_ID, **kw)
+    single.reset(seed=3)
+    venv = gym.make_vec(ENV_ID, num_envs=3, vectorization_mode="vector_entry_point", **kw)
+    venv.reset(seed=[3, 4, 5])
+    lifted = 0
+    for _ in range(300):
+        single.step(np.zeros(6))
+        venv.step(np.zeros((3, 6)))
+        for sim in (single.unwrapped.sim, venv.unwrapped.sim):
+            loads, lift, transfer = _contact_reference(sim)
+            margin = sim.out[:, sim._sl_margin]
+            np.testing.assert_allclose(sim.tyre, loads, rtol=1e-12, atol=1e-6)
+            np.testing.assert_allclose(margin[:, MARGIN_LIFT], lift, rtol=1e-12, atol=1e-6)
+            np.testing.assert_allclose(margin[:, MARGIN_TRANSFER], transfer, rtol=1e-12,
+                                       atol=1e-6)
+            lifted += int((sim.tyre == 0.0).any(axis=1).sum())
+    assert lifted > 0  # the bump threw wheels off the road
 
 
 def test_unilateral_equals_the_linear_model_exactly_while_no_wheel_lifts() -> None:
