@@ -78,6 +78,8 @@ def test_parity_with_baselines_madrc() -> None:
     kw = {"scenario": "paper_random", "scenario_kwargs": {"duration_s": 0.2},
           "base_controller": "madrc"}
     assert run_parity(2, 30, 3, kw, [kw] * 2, tol=1e-8) >= 2
+    kw["include_base_force"] = True  # the single env's compiled reading and base force
+    assert run_parity(2, 30, 3, kw, [kw] * 2, tol=1e-8) >= 2
 
 
 def test_seed_list_and_spaces_and_info_masks() -> None:

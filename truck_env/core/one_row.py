@@ -1,9 +1,10 @@
 """Compiled pieces of the single env's step (:mod:`truck_env.core.sim_one`).
 
 At N = 1 a numpy call costs ~1 µs, more than its arithmetic: the fold's product of one row
-with its precomputed exogenous part, and the reward terms with the limit check, run as one
-compiled call each (numba). They evaluate the same expressions as the batched path
-(:meth:`truck_env.core.sim.TruckSim.step`), the sums in another order (~1e-16 relative).
+with its precomputed exogenous part, the reward terms with the limit check, and the
+observation's scaled reading run as one compiled call each (numba). They evaluate the same
+expressions as the batched path (:meth:`truck_env.core.sim.TruckSim.step`), the sums in
+another order (~1e-16 relative).
 """
 
 from __future__ import annotations
@@ -59,3 +60,18 @@ def row_terms(row: np.ndarray, f0: int, neg_w: np.ndarray, m0: int,
     for c in range(m0, row.shape[0]):
         top = max(top, row[c])
     return top
+
+
+@numba.njit(cache=True)
+def scaled_obs(row: np.ndarray, m0: int, meas_scale: np.ndarray, obs: np.ndarray,
+               b0: int, lim: float) -> None:
+    """The observation's reading and base force from one output row: ``obs[:n] = row[m0:m0+n]
+    / meas_scale`` (n = len(meas_scale)) and, if ``obs`` is longer, the next 6 entries
+    ``row[b0:b0+6] / lim`` (the base force over the force limit [N]); the batched path's
+    divisions, the same bits."""
+    n = meas_scale.shape[0]
+    for a in range(n):
+        obs[a] = row[m0 + a] / meas_scale[a]
+    if obs.shape[0] > n:
+        for a in range(N_WHEELS):
+            obs[n + a] = row[b0 + a] / lim

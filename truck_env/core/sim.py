@@ -209,7 +209,7 @@ class TruckSim:
             n += lay.n_out + N_MEAS if not controlled else self.n_sub * lay.n_out
         return n
 
-    _VIEWS = ("_obs_meas", "_obs_base", "_obs_prev")
+    _VIEWS = ("_obs_meas", "_obs_base", "_obs_prev", "_obs_scaled")  # _scaled: one_row's
 
     def _make_views(self) -> None:
         """Views of the observation buffer the hot path writes into (rebuilt after pickling,
@@ -218,6 +218,7 @@ class TruckSim:
         self._obs_base = (self.obs[:, N_MEAS:N_MEAS + N_WHEELS]
                           if self.obs_config.include_base_force else None)
         self._obs_prev = self.obs[:, self._col_prev:] if self.obs_config.n_preview else None
+        self._obs_scaled = self.obs[0, :N_MEAS + N_WHEELS * (self._obs_base is not None)]
 
     def __getstate__(self) -> dict[str, Any]:
         return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}

@@ -38,7 +38,7 @@ from ..physics.sensors import (
 from .blas import BlasThreads
 from .checks import MAX_FORCE_SQ, checked_forces, non_finite_forces, non_finite_state
 from .fused import N_SIG
-from .one_row import fold_row, row_terms
+from .one_row import fold_row, row_terms, scaled_obs
 from .sim_plant import loop_step
 from .termination import TERMINATIONS
 
@@ -198,10 +198,10 @@ def step_one(sim: TruckSim, action: Any, n_clip: int) -> None:
     sim.p = p + 1
     if one.folds:
         sim._obs_meas[0] = full[one.n_out:]
+        if sim._obs_base is not None:
+            np.divide(out[sim._sl_base], sim.lim, out=sim._obs_base[0])
     else:
-        np.divide(out[sim._sl_meas], MEAS_SCALE, out=sim._obs_meas[0])
-    if sim._obs_base is not None:
-        np.divide(out[sim._sl_base], sim.lim, out=sim._obs_base[0])
+        scaled_obs(out, one.m0, MEAS_SCALE, sim._obs_scaled, sim._sl_base.start, sim.lim)
     if sim.prev_buf is not None:
         np.divide(sim.prev_buf[p, 0], sim.obs_config.preview_scale_m, out=sim._obs_prev[0])
 
