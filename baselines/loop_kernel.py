@@ -28,6 +28,7 @@ import numpy as np
 from truck_env.core.checks import MAX_FORCE_SQ
 from truck_env.core.plant_loop import (
     advance,
+    advance_map,
     block_arrays,
     block_maps,
     block_width,
@@ -192,14 +193,14 @@ def _start_block(c: np.ndarray, z: np.ndarray, u: np.ndarray, d: np.ndarray, t: 
         z[3 * ch + 2, t] = -(sa + d[ch, t])
 
 
-@numba.njit(cache=True, nogil=True)
-def _law_range(i0: int, i1: int, width: int, law: int, c: np.ndarray, z: np.ndarray,
-               start: np.ndarray, d: np.ndarray, x: np.ndarray, meas: np.ndarray,
-               r: np.ndarray, w: np.ndarray, road: np.ndarray, wp: np.ndarray,
-               rows: np.ndarray, n_sub: int, lim: float, act0: int, tail: np.ndarray,
-               base_out: np.ndarray, out: np.ndarray, reach: np.ndarray,
-               fed: np.ndarray) -> None:
-    """:func:`run_law_loop` for trucks i0 … i1−1, blocks of ``width``."""
+@numba.njit(cache=True, inline="always")
+def _law_blocks(i0: int, i1: int, width: int, law: int, c: np.ndarray, z: np.ndarray,
+                start: np.ndarray, d: np.ndarray, x: np.ndarray, meas: np.ndarray,
+                r: np.ndarray, w: np.ndarray, road: np.ndarray, wp: np.ndarray,
+                rows: np.ndarray, n_sub: int, lim: float, act0: int, tail: np.ndarray,
+                base_out: np.ndarray, out: np.ndarray, reach: np.ndarray,
+                fed: np.ndarray) -> None:
+    """:func:`_law_range`'s loop over the blocks (inlined into it twice)."""
     s = x.shape[1]
     inp, nxt, res, yb, rb, fb = block_arrays(wp, s, width)
     adv, fin = block_maps(wp, rows, s, width)
@@ -211,8 +212,10 @@ def _law_range(i0: int, i1: int, width: int, law: int, c: np.ndarray, z: np.ndar
     u = inp[rows[3]:rows[3] + N_WHEELS]
 
     for j0 in range(i0, i1, width):
-        nb = min(width, i1 - j0)
+        nb = 1 if width == 1 else min(width, i1 - j0)  # a constant in the copy for width 1
         m = wp[j0] if wp.shape[0] > 1 else wp[0]
+        if wp.shape[0] > 1:  # a map per truck (blocks of one)
+            advance_map(m, rows, s, adv)
         load(j0, nb, x, meas, r, w, tail, rows, act0, inp, rb, yb)
         for t in range(nb):
             i = j0 + t
@@ -241,7 +244,7 @@ def _law_range(i0: int, i1: int, width: int, law: int, c: np.ndarray, z: np.ndar
                         base_out[j0 + t, a] = fb[a, t]
             drive(j, j0, nb, fb, rb, lim, road, reach, rows, inp)
             if j < n_sub - 1:
-                advance(m, adv, rows, s, nb, inp, nxt, yb)
+                advance(adv, s, nb, inp, nxt, yb)
         finish(j0, nb, m, fin, rows, fb, inp, res, out, fed)
         for t in range(nb):
             for a in range(N_Z):
@@ -249,6 +252,24 @@ def _law_range(i0: int, i1: int, width: int, law: int, c: np.ndarray, z: np.ndar
             if not flagged[t]:
                 for a in range(N_WHEELS):
                     base_out[j0 + t, a] = fb[a, t]
+
+
+@numba.njit(cache=True, nogil=True)
+def _law_range(i0: int, i1: int, width: int, law: int, c: np.ndarray, z: np.ndarray,
+               start: np.ndarray, d: np.ndarray, x: np.ndarray, meas: np.ndarray,
+               r: np.ndarray, w: np.ndarray, road: np.ndarray, wp: np.ndarray,
+               rows: np.ndarray, n_sub: int, lim: float, act0: int, tail: np.ndarray,
+               base_out: np.ndarray, out: np.ndarray, reach: np.ndarray,
+               fed: np.ndarray) -> None:
+    """:func:`run_law_loop` for trucks i0 … i1−1, blocks of ``width``. Blocks of one take a
+    copy of the loop compiled for that width (a literal 1: the loops over a block's trucks
+    fold away; 6.7 -> 4.7 µs per truck and control step with MADRC, a map per truck)."""
+    if width == 1:
+        _law_blocks(i0, i1, 1, law, c, z, start, d, x, meas, r, w, road, wp, rows, n_sub,
+                    lim, act0, tail, base_out, out, reach, fed)
+    else:
+        _law_blocks(i0, i1, width, law, c, z, start, d, x, meas, r, w, road, wp, rows, n_sub,
+                    lim, act0, tail, base_out, out, reach, fed)
 
 
 def run_law_loop(law: int, c: np.ndarray, z: np.ndarray, start: np.ndarray, d: np.ndarray,

@@ -172,19 +172,24 @@ def test_the_plant_loop_in_threads_gives_the_bits_of_one_thread_in_any_block_wid
             assert (np.abs(got - want) / scale).max() < 1e-12
 
 
-def test_a_truck_with_overflowing_forces_leaves_the_other_trucks_of_its_block_alone() -> None:
+@pytest.mark.parametrize(("width", "per_truck"), [(WIDTH, False), (1, False), (1, True)])
+def test_a_truck_with_overflowing_forces_leaves_the_other_trucks_of_its_block_alone(
+        width: int, per_truck: bool) -> None:
     """On the wide map the last forces feed the output row through the base rows of the
     block's input; they are zeroed again after each block, so the next block's BLAS advance
     (which multiplies them by the map's zeros) does not turn one truck's inf into NaN for
-    the truck in the same column of the next block."""
+    the truck in the same column of the next block (in blocks of one: the next truck),
+    with a shared map or a map per truck."""
     n_envs = WIDTH + 5  # two blocks, wide map
     law, *_ = _loop_args(n_envs, False)
+    if per_truck:
+        law[10] = np.repeat(law[10], n_envs, axis=0)  # the plant map's argument
     clean = _copies(law)
-    _law_range(0, n_envs, WIDTH, *clean)
+    _law_range(0, n_envs, width, *clean)
     poisoned = _copies(law)
     assert not law[3][1]  # truck 1 keeps its observer state (no start from the reading)
     poisoned[2][1] = 1e308  # truck 1's observer: its forces overflow
-    _law_range(0, n_envs, WIDTH, *poisoned)
+    _law_range(0, n_envs, width, *poisoned)
     out = 17  # the output rows' argument
     assert not np.isfinite(poisoned[out][1]).all()
     others = np.arange(n_envs) != 1  # truck WIDTH + 1 sits in its column of the next block
