@@ -53,7 +53,11 @@ import numpy as np
 from truck_env.physics.params import N_WHEELS, TruckParams
 from truck_env.physics.plant import body_inertias, hinge_kinematics
 from truck_env.physics.sensors import I_ACTUATOR, I_ATTITUDE, I_JET_FORCE, I_POSE, I_RATES
-from truck_env.physics.spray import BoomPose, jet_acceleration_gain
+from truck_env.physics.spray import (
+    BoomPose,
+    jet_acceleration_gain_floats,
+    jet_lever_arm_parts,
+)
 
 from .adrc_floats import N_FLOAT_CONSTANTS, float_constants, float_step
 from .base import Controller, PoseCache, matmul_rows
@@ -148,8 +152,10 @@ def _jet_gain_rows(params: TruckParams, inertias: tuple[float, float, float],
                    pose: np.ndarray) -> np.ndarray:
     """H (3, n_envs) C-contiguous at the poses (n_envs, 4) [rad] (a module function, not a
     lambda, so that the controller pickles)."""
-    return np.ascontiguousarray(jet_acceleration_gain(params, BoomPose(*pose.T),
-                                                      inertias=inertias).T)
+    h = np.empty((3, pose.shape[0]))
+    for k, arm in enumerate(jet_lever_arm_parts(params.boom, BoomPose(*pose.T))):
+        np.divide(arm, inertias[k], out=h[k])  # jet_acceleration_gain's arms / inertias
+    return h
 
 
 class ADRCController(Controller):
@@ -226,8 +232,7 @@ class ADRCController(Controller):
         """H (3 floats) at one measured pose (4 floats), cached while it does not change."""
         if pose != self._pose_key:
             self._pose_key = pose
-            self._h = jet_acceleration_gain(self.params, BoomPose(*pose),
-                                            inertias=self.inertias).tolist()
+            self._h = jet_acceleration_gain_floats(self.params, pose, self.inertias)
         return self._h
 
     # ------------------------------------------------- compiled closed loop (Contract 2, opt.)

@@ -9,6 +9,7 @@ import pytest
 
 import baselines
 import truck_env  # noqa: F401
+from truck_env.core.sensor_chain import SensorChain
 from truck_env.physics.params import TruckParams
 from truck_env.physics.sensor_errors import REALISTIC, SensorErrors
 from truck_env.physics.sensors import MEAS_NAMES, MEAS_SCALE, N_MEAS
@@ -125,6 +126,43 @@ def test_quantisation_rounds_to_whole_resolution_steps() -> None:
     for name in ("stroke_1", "heave"):
         k = vals[:, MEAS_NAMES.index(name)] / q
         np.testing.assert_allclose(k, np.round(k), atol=1e-9)
+
+
+def test_sensor_chain_reading_is_the_delayed_biased_noisy_rounded_true_value() -> None:
+    """The chain's compiled read against its definition: reading(k) = quantize(true(k − d)
+    + bias + std·noise(k − d)), per truck with its own delay (before k = d the reset's
+    resting reading), the noise the truck's own stream across noise blocks, and half-way
+    values rounded to even as numpy's round."""
+    n, delays, k_reads = 3, [0, 2, 5], 11
+    q = np.zeros(N_MEAS)
+    q[:4] = (1e-3, 0.5, 2.0, 1e-6)
+    chain = SensorChain(n, SensorErrors(noise_std=tuple(1e-3 * MEAS_SCALE),
+                                        bias_std=tuple(1e-2 * MEAS_SCALE),
+                                        quantization=tuple(q)), max_delay_steps=5, block=4)
+    rest = np.random.default_rng(0).normal(size=(n, N_MEAS))
+    trues = [rest + 0.01 * k for k in range(1, k_reads + 1)]
+    trues[0][0, 1] = 0.25  # truck 0 has no noise nor bias: 0.25 / 0.5 = 0.5 rounds to 0
+    streams = []
+    for i in range(n):
+        scale = 0.0 if i == 0 else 1.0
+        chain.reset(i, np.random.default_rng(10 + i), rest[i], noise_scale=scale,
+                    bias_scale=scale, delay_steps=delays[i])
+        g = np.random.default_rng(10 + i)  # the chain's draws: bias, the reset's, the rest
+        g.standard_normal(N_MEAS)
+        streams.append((g.standard_normal(N_MEAS), g.standard_normal((k_reads, N_MEAS))))
+    readings = [chain.read(t) for t in trues]
+
+    def quantize(v: np.ndarray) -> np.ndarray:
+        return np.where(q > 0.0, np.round(v / np.where(q > 0.0, q, 1.0)) * q, v)
+
+    for i in range(n):
+        first, noise = streams[i]
+        for k, reading in enumerate(readings):
+            src = k - delays[i]
+            true, nz = (rest[i], first) if src < 0 else (trues[src][i], noise[src])
+            expected = quantize(true + chain.bias[i] + chain.noise_std[i] * nz)
+            np.testing.assert_array_equal(reading[i], expected)
+    assert readings[0][0, 1] == 0.0
 
 
 def test_realistic_preset_is_documented_and_symmetric() -> None:

@@ -121,6 +121,22 @@ def test_lever_arms_are_virtual_work_of_r_cross_f(geometry, delta, gamma, alpha,
 
 
 @pytest.mark.parametrize("geometry", GEOMETRIES)
+def test_float_lever_arms_and_gain_are_the_array_ones(geometry: str) -> None:
+    """The float forms a controller calls once per plant step (jet_lever_arms_floats,
+    jet_acceleration_gain_floats) give the array functions' values bit for bit, and a
+    batch of poses the values of each pose alone."""
+    params = replace(TruckParams(), boom=BoomParams(geometry=geometry))
+    poses = np.random.default_rng(4).uniform(-3.0, 3.0, (500, 4))
+    arms = spray.jet_lever_arms(params.boom, BoomPose(*poses.T))
+    inertias = body_inertias(params)
+    gain = spray.jet_acceleration_gain(params, BoomPose(*poses.T), inertias)
+    for p, a, h in zip(poses.tolist(), arms, gain, strict=True):
+        assert spray.jet_lever_arms_floats(params.boom, *p) == tuple(a.tolist())
+        assert spray.jet_acceleration_gain_floats(params, p, inertias) == h.tolist()
+        assert spray.jet_lever_arms(params.boom, BoomPose(*p)).tolist() == a.tolist()
+
+
+@pytest.mark.parametrize("geometry", GEOMETRIES)
 @settings(max_examples=40, deadline=None)
 @given(luffing, angles, elevation, angles)
 def test_monitor_turns_with_the_boom(geometry, delta, gamma, alpha, beta) -> None:

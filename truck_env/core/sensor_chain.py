@@ -14,6 +14,7 @@ values, so a truck's readings do not depend on the other trucks (single = vector
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from ..physics.sensor_errors import SensorErrors, quantize
@@ -21,6 +22,8 @@ from ..physics.sensors import N_MEAS
 
 NOISE_BUDGET_FLOATS = 8_000_000
 """Noise samples kept ahead for all trucks together (64 MB of float64)."""
+_NO_QUANTIZATION = np.zeros(0)
+"""``_read``'s resolutions without quantisation (numba takes no None)."""
 
 
 class SensorChain:
@@ -43,7 +46,6 @@ class SensorChain:
         self.noise = np.zeros((self.block, self.n, N_MEAS))
         self.pos = 0  # next noise row, shared
         self.rngs: list[np.random.Generator | None] = [None] * self.n
-        self._rows = np.arange(self.n)
 
     def reset(self, i: int, rng: np.random.Generator, true_row: np.ndarray,
               noise_scale: float = 1.0, bias_scale: float = 1.0,
@@ -71,12 +73,33 @@ class SensorChain:
                 if rng is not None:
                     self.noise[:, i] = rng.standard_normal((self.block, N_MEAS))
             self.pos = 0
-        sample = true_rows + self.bias + self.noise_std * self.noise[self.pos]
-        self.pos += 1
         self.head = (self.head + 1) % self.length
-        self.line[:, self.head] = sample
-        out = self.line[self._rows, (self.head - self.delay) % self.length]
-        return self._round(out)
+        out = np.empty_like(true_rows, dtype=float)
+        _read(true_rows, self.bias, self.noise_std, self.noise[self.pos], self.line, self.head,
+              self.delay, _NO_QUANTIZATION if self._q is None else self._q, out)
+        self.pos += 1
+        return out
 
     def _round(self, values: np.ndarray) -> np.ndarray:
         return values if self._q is None else quantize(values, self._q)
+
+
+@numba.njit(cache=True)
+def _read(true_rows: np.ndarray, bias: np.ndarray, std: np.ndarray, noise: np.ndarray,
+          line: np.ndarray, head: int, delay: np.ndarray, q: np.ndarray,
+          out: np.ndarray) -> None:
+    """:meth:`SensorChain.read` in one compiled pass (numpy's was ~15 calls, ~40 µs at
+    N = 1): each truck's sample true + bias + std·noise into ``line`` at slot ``head``, its
+    reading the slot ``delay`` older, rounded to the resolutions ``q`` (empty: none) as
+    :func:`truck_env.physics.sensor_errors.quantize` (round half to even); the same
+    operations, the same bits."""
+    length = line.shape[1]
+    for i in range(true_rows.shape[0]):
+        slot = (head - delay[i]) % length
+        for a in range(true_rows.shape[1]):
+            line[i, head, a] = (true_rows[i, a] + bias[i, a]) + std[i, a] * noise[i, a]
+        for a in range(true_rows.shape[1]):
+            v = line[i, slot, a]
+            if q.shape[0] > 0 and q[a] > 0.0:
+                v = np.rint(v / q[a]) * q[a]
+            out[i, a] = v
