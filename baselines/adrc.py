@@ -50,11 +50,13 @@ from typing import Any
 
 import numpy as np
 
+from truck_env.core.sensor_chain import LoopSensors
 from truck_env.physics.params import N_WHEELS, TruckParams
 from truck_env.physics.plant import body_inertias, hinge_kinematics
 from truck_env.physics.sensors import I_ACTUATOR, I_ATTITUDE, I_JET_FORCE, I_POSE, I_RATES
 from truck_env.physics.spray import (
     BoomPose,
+    boom_floats,
     jet_acceleration_gain_floats,
     jet_lever_arm_parts,
 )
@@ -63,7 +65,7 @@ from .adrc_floats import N_FLOAT_CONSTANTS, float_constants, float_step
 from .base import Controller, PoseCache, matmul_rows
 from .fal import fal
 from .gains import LinearADRCGains, NonlinearADRCGains
-from .loop_kernel import LAW_ADRC, N_HELD, N_Z, run_law_loop
+from .loop_kernel import LAW_ADRC, N_HELD, N_Z, NO_GEO, run_law_loop
 
 DESIGN_MODELS = ("plant", "conventional")
 
@@ -236,10 +238,15 @@ class ADRCController(Controller):
         return self._h
 
     # ------------------------------------------------- compiled closed loop (Contract 2, opt.)
+    loop_reads_sensors = True
+    """Contract 2: ``run_linear_loop`` takes ``sensing`` (the law reads the sensor chain's
+    readings inside the loop)."""
+
     def run_linear_loop(self, plant_map: np.ndarray, rows: np.ndarray, meas: np.ndarray,
                         x: np.ndarray, residual: np.ndarray, w: np.ndarray, road: np.ndarray,
                         n_sub: int, limit_n: float, tail: np.ndarray, out: np.ndarray,
-                        reach: np.ndarray, fed: np.ndarray) -> np.ndarray:
+                        reach: np.ndarray, fed: np.ndarray,
+                        sensing: LoopSensors | None = None) -> np.ndarray:
         """A whole control step, the n calls and the n plant steps, in one compiled loop
         (:func:`baselines.loop_kernel.run_law_loop`, whose docstring gives the arguments):
         writes each truck's output row into ``out``; returns the last call's forces [N] (the
@@ -254,6 +261,8 @@ class ADRCController(Controller):
             # its state, start flags, jet terms and forces, reused by every call
             self._loop_work = (np.zeros((n, N_Z)), np.zeros(n, dtype=bool),
                                np.zeros((n, N_HELD)), np.zeros((n, N_WHEELS)))
+            # the jet terms' geometry for a loop that reads sensors (loop_kernel._jet_terms)
+            self._loop_geo = np.array([*boom_floats(self.params.boom), *self.inertias])
         z, start, d, base = self._loop_work
         if self._fast:  # the float backend's state and, for MADRC, F_l·H on floats
             z[0] = self._zf
@@ -270,9 +279,10 @@ class ADRCController(Controller):
                 np.multiply(self._h_batch(meas[:, I_POSE]).T, meas[:, I_JET_FORCE, None],
                             out=d[:, :3])
         self._start_pending = False
+        geo = self._loop_geo if self.jet_model and sensing is not None else NO_GEO
         run_law_loop(LAW_ADRC, self._kernel_consts, z, start, d, x, meas, residual, w, road,
                      plant_map, rows, n_sub, float(limit_n), I_ACTUATOR.start, tail, base, out,
-                     reach, fed)
+                     reach, fed, sensing, geo)
         if self._fast:
             self._zf = z[0].tolist()
         else:

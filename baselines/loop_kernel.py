@@ -37,9 +37,11 @@ from truck_env.core.plant_loop import (
     load,
     run_split,
 )
+from truck_env.core.sensor_chain import NO_SENSORS, LoopSensors, SensorArgs, sense_block
 from truck_env.physics.params import N_WHEELS
 from truck_env.physics.plant import N_STATE
-from truck_env.physics.sensors import I_RATES
+from truck_env.physics.sensors import I_ATTITUDE, I_JET_FORCE, I_POSE, I_RATES, N_LINEAR, N_MEAS
+from truck_env.physics.spray import lever_arms_at
 
 from .adrc_floats import N_CHANNEL_TERMS, N_PAIR_TERMS
 
@@ -48,6 +50,9 @@ _CH0 = N_PAIR_TERMS
 _T0 = N_PAIR_TERMS + 3 * N_CHANNEL_TERMS
 """Offset of T's pair terms in ``c``."""
 _RATE = I_RATES.start
+_ATT, _POSE = I_ATTITUDE.start, I_POSE.start
+NO_GEO = np.zeros(0)
+"""``geo`` without MADRC's jet model (numba takes no None)."""
 N_Z = 9
 """Observer states: z1, z2, z3 of heave, pitch and roll."""
 _ROW = N_PAIR_TERMS // 3
@@ -199,17 +204,26 @@ def _law_blocks(i0: int, i1: int, width: int, law: int, c: np.ndarray, z: np.nda
                 r: np.ndarray, w: np.ndarray, road: np.ndarray, wp: np.ndarray,
                 rows: np.ndarray, n_sub: int, lim: float, act0: int, tail: np.ndarray,
                 base_out: np.ndarray, out: np.ndarray, reach: np.ndarray,
-                fed: np.ndarray) -> None:
-    """:func:`_law_range`'s loop over the blocks (inlined into it twice)."""
+                fed: np.ndarray, sens: SensorArgs, head0: int, geo: np.ndarray) -> None:
+    """:func:`_law_range`'s loop over the blocks (inlined into it twice). With sensors
+    (``sens`` not empty) the law reads, at each plant instant, the reading of the sensor
+    chain (:func:`truck_env.core.sensor_chain.sense_block`), as it does on the plant-rate
+    path: the attitude, the forces and, for MADRC, the jet terms at the read pose."""
+    noise, bias, std, line, delay, q, seen, sig_now = sens
+    sensing = noise.shape[0] > 0
     s = x.shape[1]
-    inp, nxt, res, yb, rb, fb = block_arrays(wp, s, width)
-    adv, fin = block_maps(wp, rows, s, width)
+    n_lin = N_LINEAR if sensing else 3  # sensors read the whole linear measurement
+    inp, nxt, res, yb, rb, fb = block_arrays(wp, s, width, n_lin)
+    adv, fin = block_maps(wp, rows, s, width, n_lin)
     zb, db, vb = np.empty((N_Z, width)), np.empty((N_HELD, width)), np.empty((3, width))
     tmp = np.empty((4, width))  # the law's scratch
     flagged = np.zeros(width, dtype=np.bool_)
+    reading = np.empty((N_MEAS, width))
     # the applied forces the law reads: the plant's input u, or with servo lag its lag
-    # states (rows of x, updated by each plant step)
-    u = inp[rows[3]:rows[3] + N_WHEELS]
+    # states (rows of x, updated by each plant step); with sensors their reading's
+    u_true = inp[rows[3]:rows[3] + N_WHEELS]
+    u = reading[N_LINEAR:N_LINEAR + N_WHEELS] if sensing else u_true
+    lagged = rows[3] != rows[0]
 
     for j0 in range(i0, i1, width):
         nb = 1 if width == 1 else min(width, i1 - j0)  # a constant in the copy for width 1
@@ -223,11 +237,17 @@ def _law_blocks(i0: int, i1: int, width: int, law: int, c: np.ndarray, z: np.nda
                 zb[a, t] = z[i, a]
             for a in range(N_HELD):
                 db[a, t] = d[i, a]
+            if sensing:  # the step's first reading is ``meas`` (the last one's)
+                for a in range(N_MEAS):
+                    reading[a, t] = meas[i, a]
             flagged[t] = False
-            if start[i]:  # observer_start: z1 = y, z2 = rate, then z3
+        if sensing:
+            _jet_terms(nb, geo, reading, db)
+        for t in range(nb):
+            if start[j0 + t]:  # observer_start: z1 = y, z2 = rate, then z3
                 for ch in range(3):
                     zb[3 * ch, t] = yb[ch, t]
-                    zb[3 * ch + 1, t] = meas[i, _RATE + ch]
+                    zb[3 * ch + 1, t] = meas[j0 + t, _RATE + ch]
                 _start_block(c, zb, u, db, t)
         for j in range(n_sub):
             if law == LAW_ADRC:
@@ -245,7 +265,18 @@ def _law_blocks(i0: int, i1: int, width: int, law: int, c: np.ndarray, z: np.nda
             drive(j, j0, nb, fb, rb, lim, road, reach, rows, inp)
             if j < n_sub - 1:
                 advance(adv, s, nb, inp, nxt, yb)
+                if sensing:  # plant instant j + 1: its applied forces are u_true
+                    sense_block(j0, nb, nxt, s, inp, rows[3], sig_now, noise[j], bias, std,
+                                line, (head0 + j + 1) % line.shape[1], delay, q, reading)
+                    _reading_to_law(nb, reading, yb, geo, db)
         finish(j0, nb, m, fin, rows, fb, inp, res, out, fed)
+        if sensing:  # the last instant: the output row; applied = the lag states or u
+            sense_block(j0, nb, res, s, res if lagged else inp, N_STATE if lagged else rows[0],
+                        tail, noise[n_sub - 1], bias, std, line,
+                        (head0 + n_sub) % line.shape[1], delay, q, reading)
+            for t in range(nb):
+                for a in range(N_MEAS):
+                    seen[j0 + t, a] = reading[a, t]
         for t in range(nb):
             for a in range(N_Z):
                 z[j0 + t, a] = zb[a, t]
@@ -254,29 +285,59 @@ def _law_blocks(i0: int, i1: int, width: int, law: int, c: np.ndarray, z: np.nda
                     base_out[j0 + t, a] = fb[a, t]
 
 
+@numba.njit(cache=True)
+def _reading_to_law(nb: int, reading: np.ndarray, yb: np.ndarray, geo: np.ndarray,
+                    db: np.ndarray) -> None:
+    """A new reading (31, nb) for the law: its attitude into ``yb``, its jet terms into
+    ``db`` (:func:`_jet_terms`); the law reads its forces from the reading itself."""
+    for a in range(3):
+        for t in range(nb):
+            yb[a, t] = reading[_ATT + a, t]
+    _jet_terms(nb, geo, reading, db)
+
+
+@numba.njit(cache=True)
+def _jet_terms(nb: int, geo: np.ndarray, reading: np.ndarray, db: np.ndarray) -> None:
+    """MADRC's F_l·H (eq 30) at each truck's reading of the pose and the jet force, as its
+    ``compute`` evaluates them (physics.spray.lever_arms_at, the arms over the design
+    inertias, times the force); ``geo`` = [boom sign, length, hinge distance, hinge height
+    [m], m_b, I_θ, I_φ], empty without the jet model (the terms stay 0)."""
+    if geo.shape[0] == 0:
+        return
+    for t in range(nb):
+        arms = lever_arms_at(geo[0], geo[1], geo[2], geo[3], reading[_POSE, t],
+                             reading[_POSE + 1, t], reading[_POSE + 2, t],
+                             reading[_POSE + 3, t])
+        f_l = reading[I_JET_FORCE, t]
+        for k in range(3):
+            db[k, t] = f_l * (arms[k] / geo[4 + k])
+
+
 @numba.njit(cache=True, nogil=True)
 def _law_range(i0: int, i1: int, width: int, law: int, c: np.ndarray, z: np.ndarray,
                start: np.ndarray, d: np.ndarray, x: np.ndarray, meas: np.ndarray,
                r: np.ndarray, w: np.ndarray, road: np.ndarray, wp: np.ndarray,
                rows: np.ndarray, n_sub: int, lim: float, act0: int, tail: np.ndarray,
                base_out: np.ndarray, out: np.ndarray, reach: np.ndarray,
-               fed: np.ndarray) -> None:
+               fed: np.ndarray, sens: SensorArgs, head0: int, geo: np.ndarray) -> None:
     """:func:`run_law_loop` for trucks i0 … i1−1, blocks of ``width``. Blocks of one take a
     copy of the loop compiled for that width (a literal 1: the loops over a block's trucks
-    fold away; 6.7 -> 4.7 µs per truck and control step with MADRC, a map per truck)."""
+    fold away; with the BLAS plant step 6.7 -> 4.2 µs per truck and control step with
+    MADRC and a map per truck)."""
     if width == 1:
         _law_blocks(i0, i1, 1, law, c, z, start, d, x, meas, r, w, road, wp, rows, n_sub,
-                    lim, act0, tail, base_out, out, reach, fed)
+                    lim, act0, tail, base_out, out, reach, fed, sens, head0, geo)
     else:
         _law_blocks(i0, i1, width, law, c, z, start, d, x, meas, r, w, road, wp, rows, n_sub,
-                    lim, act0, tail, base_out, out, reach, fed)
+                    lim, act0, tail, base_out, out, reach, fed, sens, head0, geo)
 
 
 def run_law_loop(law: int, c: np.ndarray, z: np.ndarray, start: np.ndarray, d: np.ndarray,
                  x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
                  road: np.ndarray, wp: np.ndarray, rows: np.ndarray, n_sub: int, lim: float,
                  act0: int, tail: np.ndarray, base_out: np.ndarray, out: np.ndarray,
-                 reach: np.ndarray, fed: np.ndarray) -> None:
+                 reach: np.ndarray, fed: np.ndarray, sensing: LoopSensors | None = None,
+                 geo: np.ndarray = NO_GEO) -> None:
     """Every truck one control step: n_sub calls of the law and n_sub plant steps.
 
     The plant's arguments are those of :func:`truck_env.core.plant_loop.run_plant` (``r``
@@ -286,12 +347,18 @@ def run_law_loop(law: int, c: np.ndarray, z: np.ndarray, start: np.ndarray, d: n
     whose observer starts from this reading (ADRC), ``d`` (N, 6) the terms held over the
     step (ADRC's F_l·H in the first 3 columns, LQR's U_ff). Writes the output rows to
     ``out`` and the last call's forces [N] to ``base_out`` (N, 6), or a call's forces that
-    were non-finite or beyond 1e30 N, for the env's check."""
+    were non-finite or beyond 1e30 N, for the env's check. ``sensing``
+    (:meth:`truck_env.core.sensor_chain.SensorChain.loop_args`, ADRC only): the law reads
+    the sensors' readings (``meas`` is then the step's first reading), which the loop
+    writes into the chain; ``geo`` MADRC's jet geometry (:func:`_jet_terms`)."""
     n = x.shape[0]
     # numba checks no bounds: the layouts the loop indexes
     if rows.shape != (4,) or d.shape != (n, N_HELD) or z.shape != (n, N_Z):
         raise ValueError(f"run_law_loop: rows {rows.shape} (need (4,)), d {d.shape} (need "
                          f"({n}, {N_HELD})), z {z.shape} (need ({n}, {N_Z}))")
+    sens, head0 = NO_SENSORS if sensing is None else sensing
+    if sensing is not None and law != LAW_ADRC:
+        raise ValueError("run_law_loop: only the ADRC law reads sensors in the loop")
     width = block_width(n, wp.shape[0])
     run_split(_law_range, n, width, law, c, z, start, d, x, meas, r, w, road, wp, rows, n_sub,
-              lim, act0, tail, base_out, out, reach, fed, block=width)
+              lim, act0, tail, base_out, out, reach, fed, sens, head0, geo, block=width)

@@ -1,6 +1,8 @@
 """The package's layers (docs/architecture.md), read from the source with ``ast``.
 
-* ``truck_env.physics`` imports only physics (and the standard library, numpy, scipy);
+* ``truck_env.physics`` imports only physics (and the standard library, numpy, scipy, and
+  numba's ``register_jitable``, which marks a pure function as callable from compiled code
+  without changing it);
 * ``truck_env.core`` imports only physics and core (no Gymnasium, nothing of the env layer),
   and of third-party packages also numba (its compiled loops) and the optional threadpoolctl;
 * no module of truck_env imports ``baselines``, ``agents`` or ``experiments``, not even lazily
@@ -23,6 +25,9 @@ CORE_OPTIONAL = {"threadpoolctl"}
 """Optional in core: truck_env.core.blas uses it, when installed, to limit BLAS threads."""
 CORE_COMPILED = {"numba"}
 """The core's compiled loops (truck_env.core.refill); the physics stays numpy and scipy."""
+PHYSICS_MARKS = {"numba.extending"}
+"""The one numba module physics may import: register_jitable (physics.spray's geometry on
+floats, which the compiled law loop calls; in Python the functions are unchanged)."""
 FORBIDDEN = {"baselines", "agents", "experiments"}
 
 
@@ -88,7 +93,7 @@ def test_the_layers_exist() -> None:
 
 
 @pytest.mark.parametrize("layer, allowed, third_party", [
-    ("truck_env.physics", ("truck_env.physics",), THIRD_PARTY_OK),
+    ("truck_env.physics", ("truck_env.physics", *PHYSICS_MARKS), THIRD_PARTY_OK),
     ("truck_env.core", ("truck_env.physics", "truck_env.core"),
      THIRD_PARTY_OK | CORE_OPTIONAL | CORE_COMPILED),
 ])

@@ -159,10 +159,13 @@ def _held_calls(base: str, steps: int, **kwargs: object) -> int:
     {"sensors": "realistic"},
     {"sensors": {"delay_steps": 2}},
 ])
-def test_configurations_outside_the_loop_take_the_plant_rate_path(kwargs: dict) -> None:
-    """The loop reads exact readings: sensor errors and delays are the plain path's."""
-    env = gym.make("FireTruckAttitude-v0", base_controller="madrc", **kwargs)
-    assert not env.unwrapped.sim.linear_loop
+def test_only_the_adrc_family_reads_sensors_in_the_loop(kwargs: dict) -> None:
+    """With sensor errors the ADRC family's loop reads the chain
+    (tests/test_linear_loop_sensors.py); LQR's law reads the plant state, which imperfect
+    sensors do not give: it takes the plant-rate path."""
+    for base, loops in (("madrc", True), ("adrc", True), ("lqr", False), ("lqr_ff", False)):
+        env = gym.make("FireTruckAttitude-v0", base_controller=base, **kwargs)
+        assert env.unwrapped.sim.linear_loop == loops, base
 
 
 @pytest.mark.parametrize("base", ["madrc", "passive"])

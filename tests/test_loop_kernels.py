@@ -17,6 +17,7 @@ from baselines.loop_kernel import (
     LAW_ADRC,
     LAW_LQR,
     N_HELD,
+    NO_GEO,
     _fal_pass,
     _law_block,
     _law_range,
@@ -33,6 +34,7 @@ from truck_env.core.plant_loop import (
     linear_road,
     run_split,
 )
+from truck_env.core.sensor_chain import NO_SENSORS
 from truck_env.physics.params import N_WHEELS
 from truck_env.physics.plant import N_JET, N_STATE
 from truck_env.physics.sensors import I_ACTUATOR, I_ATTITUDE, I_RATES, N_MEAS
@@ -129,7 +131,9 @@ def _loop_args(n_envs: int, unilateral: bool) -> tuple[list, list, list]:
     tyres = [np.full((n_envs, N_WHEELS), 1e-4) if unilateral else no,
              np.zeros((n_envs, N_WHEELS)) if unilateral else no]
     out = np.zeros((n_envs, w_plant.shape[2]))
-    return [*law, out, *tyres], [*plant, out, *tyres], [*law_lqr, out, *tyres]
+    exact = [*NO_SENSORS, NO_GEO]  # the law loops' sensor arguments: exact sensors
+    return ([*law, out, *tyres, *exact], [*plant, out, *tyres],
+            [*law_lqr, out, *tyres, *exact])
 
 
 def _copies(args: list) -> list:
@@ -141,7 +145,7 @@ def _copies(args: list) -> list:
 def test_the_plant_loop_in_threads_gives_the_bits_of_one_thread_in_any_block_width(
         n_envs: int, unilateral: bool) -> None:
     """Observer states, forces, output rows and the fed road: in parts over threads the same
-    bits as in one part, for blocks of one truck (the map's rows in order) and of WIDTH (BLAS
+    bits as in one part, for blocks of one truck (matrix-vector products) and of WIDTH (BLAS
     products: the same calls in either case); and blocks of one against blocks of WIDTH to
     rounding (BLAS sums in its own order), with the law and without (wide map at WIDTH + 5
     trucks, narrow and threads at PARALLEL_FROM + 7); the ADRC and the LQR law."""

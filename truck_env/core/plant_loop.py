@@ -14,9 +14,8 @@ in blocks of :data:`WIDTH` from :data:`BLOCKS_FROM` trucks on: each plant step o
 one BLAS product with the map transposed (:func:`block_maps`, numba's ``np.dot``), the
 saturation, the road and the law loops over the block's trucks. With fewer trucks, or a map
 per truck, every truck is a block of width 1: its plant steps are matrix-vector products
-(BLAS, the map transposed once per truck and control step), its output row a loop over the
-map's rows.
-Parts over threads hold whole blocks, so the threaded version gives the bits of one thread;
+(BLAS, the map transposed once per call, or per truck with a map per truck), its output
+row a loop over the map's rows. Parts over threads hold whole blocks, so the threaded version gives the bits of one thread;
 blocks of one and of WIDTH agree to rounding (BLAS sums in its own order;
 tests/test_loop_kernels.py).
 """
@@ -176,40 +175,41 @@ def finish(i0: int, nb: int, m: np.ndarray, fin: np.ndarray, rows: np.ndarray,
 
 
 @numba.njit(cache=True)
-def block_arrays(wp: np.ndarray, s: int, width: int) -> tuple[np.ndarray, ...]:
+def block_arrays(wp: np.ndarray, s: int, width: int, n_lin: int = 3
+                 ) -> tuple[np.ndarray, ...]:
     """A block's arrays for ``width`` trucks, C-contiguous (a block of one truck's ravel()
-    is then a view): the map's input, x⁺ with the attitude, the output row, the attitude
-    reading, the residual and the base force (zero)."""
+    is then a view): the map's input, x⁺ with the first ``n_lin`` columns of the linear
+    measurement (the attitude; all 19 for sensors), the output row, the attitude reading,
+    the residual and the base force (zero)."""
     if wp.shape[0] > 1 and width != 1:
         raise ValueError("a map per truck needs blocks of one truck (block_width)")
-    return (np.zeros((wp.shape[1], width)), np.empty((s + 3, width)),
+    return (np.zeros((wp.shape[1], width)), np.empty((s + n_lin, width)),
             np.empty((wp.shape[2], width)), np.empty((3, width)),
             np.empty((N_WHEELS, width)), np.zeros((N_WHEELS, width)))
 
 
 @numba.njit(cache=True)
 def advance_map(m: np.ndarray, rows: np.ndarray, s: int, adv: np.ndarray) -> None:
-    """``adv`` (s + 3, n_in): the map ``m`` transposed for :func:`advance`, C-contiguous, the
-    columns a plant step advances (x⁺ and the attitude); the rows advance skips (the wide
-    map's base and tail rows) zero."""
+    """``adv`` (s + n_lin, n_in): the map ``m`` transposed for :func:`advance`, C-contiguous,
+    the columns a plant step advances (x⁺ and the linear measurement's first n_lin, which
+    begin with the attitude); the rows advance skips (the wide map's base and tail rows)
+    zero."""
     ru, rw, rr = rows[0], rows[1], rows[2]
     for b in range(m.shape[0]):
         used = b < ru + N_WHEELS or rw <= b < rr + N_WHEELS
-        for a in range(s):
+        for a in range(adv.shape[0]):
             adv[a, b] = m[b, a] if used else 0.0
-        for a in range(3):
-            adv[s + a, b] = m[b, s + _ATT + a] if used else 0.0
 
 
 @numba.njit(cache=True)
-def block_maps(wp: np.ndarray, rows: np.ndarray, s: int, width: int
+def block_maps(wp: np.ndarray, rows: np.ndarray, s: int, width: int, n_lin: int = 3
                ) -> tuple[np.ndarray, np.ndarray]:
     """The maps of the first truck for BLAS: :func:`advance_map` (with a map per truck the
     loops redo it per truck) and, for blocks wider than one truck (one shared map), the
     whole map transposed (n_out, n_in), C-contiguous (empty for blocks of one: :func:`finish`
     loops over the map's rows, as cheap as a product after a transpose per truck)."""
     m = wp[0]
-    adv = np.empty((s + 3, m.shape[0]))
+    adv = np.empty((s + n_lin, m.shape[0]))
     advance_map(m, rows, s, adv)
     if width == 1:
         return adv, np.zeros((0, 0))

@@ -17,13 +17,26 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from ..physics.params import N_WHEELS
 from ..physics.sensor_errors import SensorErrors, quantize
-from ..physics.sensors import N_MEAS
+from ..physics.sensors import N_LINEAR, N_MEAS
 
 NOISE_BUDGET_FLOATS = 8_000_000
 """Noise samples kept ahead for all trucks together (64 MB of float64)."""
 _NO_QUANTIZATION = np.zeros(0)
 """``_read``'s resolutions without quantisation (numba takes no None)."""
+SensorArgs = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
+                   np.ndarray, np.ndarray]
+"""A compiled loop's sensor arrays (:meth:`SensorChain.loop_args`): noise rows (n, N, 31),
+bias, std (N, 31), the delay line (N, L, 31), delays (N,), resolutions (31,) or (0,), the
+last reading's output (N, 31) and the signals held over the step (N, 6)."""
+LoopSensors = tuple[SensorArgs, int]
+"""SensorArgs and the line's newest slot before the step."""
+NO_SENSORS: LoopSensors = ((np.zeros((0, 0, N_MEAS)), np.zeros((0, N_MEAS)),
+                            np.zeros((0, N_MEAS)), np.zeros((0, 0, N_MEAS)),
+                            np.zeros(0, dtype=np.intp), np.zeros(0), np.zeros((0, N_MEAS)),
+                            np.zeros((0, N_MEAS - N_LINEAR - N_WHEELS))), 0)
+"""Exact sensors: empty arrays of the same types (one compiled loop for both)."""
 
 
 class SensorChain:
@@ -66,13 +79,43 @@ class SensorChain:
         self.line[i] = reading
         return self._round(reading)
 
+    def _refill(self) -> None:
+        for i, rng in enumerate(self.rngs):
+            if rng is not None:
+                self.noise[:, i] = rng.standard_normal((self.block, N_MEAS))
+        self.pos = 0
+
+    def take(self, n: int) -> tuple[np.ndarray, int]:
+        """For a compiled loop that does n reads itself (:func:`sense_block`): the noise rows
+        (n, N, 31) those reads would use and the delay line's newest slot before them; the
+        chain then stands where n reads leave it (the loop writes the samples into
+        ``line``)."""
+        parts, need = [], n
+        while need:
+            if self.pos == self.block:
+                self._refill()
+            k = min(need, self.block - self.pos)
+            part = self.noise[self.pos:self.pos + k]
+            need -= k
+            self.pos += k
+            parts.append(part.copy() if need else part)  # a refill would overwrite it
+        head = self.head
+        self.head = (self.head + n) % self.length
+        return (parts[0] if len(parts) == 1 else np.concatenate(parts)), head
+
+    def loop_args(self, n: int, sig_now: np.ndarray) -> LoopSensors:
+        """The arrays a compiled loop of n plant instants reads and writes (:data:`SensorArgs`;
+        :meth:`take`), the signals ``sig_now`` (N, 6) held until the step's last instant."""
+        noise, head = self.take(n)
+        args = (noise, self.bias, self.noise_std, self.line, self.delay,
+                _NO_QUANTIZATION if self._q is None else self._q, np.empty((self.n, N_MEAS)),
+                np.ascontiguousarray(sig_now, dtype=float))
+        return args, head
+
     def read(self, true_rows: np.ndarray) -> np.ndarray:
         """(N, 31) measured rows of the plant instant whose true rows are given."""
         if self.pos == self.block:
-            for i, rng in enumerate(self.rngs):
-                if rng is not None:
-                    self.noise[:, i] = rng.standard_normal((self.block, N_MEAS))
-            self.pos = 0
+            self._refill()
         self.head = (self.head + 1) % self.length
         out = np.empty_like(true_rows, dtype=float)
         _read(true_rows, self.bias, self.noise_std, self.noise[self.pos], self.line, self.head,
@@ -90,16 +133,47 @@ def _read(true_rows: np.ndarray, bias: np.ndarray, std: np.ndarray, noise: np.nd
           out: np.ndarray) -> None:
     """:meth:`SensorChain.read` in one compiled pass (numpy's was ~15 calls, ~40 µs at
     N = 1): each truck's sample true + bias + std·noise into ``line`` at slot ``head``, its
-    reading the slot ``delay`` older, rounded to the resolutions ``q`` (empty: none) as
-    :func:`truck_env.physics.sensor_errors.quantize` (round half to even); the same
-    operations, the same bits."""
-    length = line.shape[1]
+    reading :func:`_delayed`; the same operations, the same bits."""
     for i in range(true_rows.shape[0]):
-        slot = (head - delay[i]) % length
         for a in range(true_rows.shape[1]):
             line[i, head, a] = (true_rows[i, a] + bias[i, a]) + std[i, a] * noise[i, a]
         for a in range(true_rows.shape[1]):
-            v = line[i, slot, a]
-            if q.shape[0] > 0 and q[a] > 0.0:
-                v = np.rint(v / q[a]) * q[a]
-            out[i, a] = v
+            out[i, a] = _delayed(line, i, head, delay, q, a)
+
+
+@numba.njit(cache=True, inline="always")
+def _delayed(line: np.ndarray, i: int, head: int, delay: np.ndarray, q: np.ndarray,
+             a: int) -> float:
+    """Truck i's reading of channel a: the line's sample ``delay[i]`` slots older than
+    ``head``, rounded to the resolution ``q[a]`` (``q`` empty: none) as
+    :func:`truck_env.physics.sensor_errors.quantize` (round half to even)."""
+    v = line[i, (head - delay[i]) % line.shape[1], a]
+    if q.shape[0] > 0 and q[a] > 0.0:
+        v = np.rint(v / q[a]) * q[a]
+    return v
+
+
+@numba.njit(cache=True)
+def sense_block(i0: int, nb: int, src: np.ndarray, s: int, app: np.ndarray, a0: int,
+                sig: np.ndarray, noise: np.ndarray, bias: np.ndarray, std: np.ndarray,
+                line: np.ndarray, head: int, delay: np.ndarray, q: np.ndarray,
+                reading: np.ndarray) -> None:
+    """One plant instant's readings of the trucks i0 … i0+nb−1 of a compiled loop's block
+    (:meth:`SensorChain.read`'s operations, the chain's arrays; ``noise`` this instant's
+    (N, 31) row of :meth:`SensorChain.take`): the true row is the linear measurement (rows
+    s … s+19 of ``src``, truck last), the applied forces (rows a0 … a0+6 of ``app``) and the
+    signals, the first 6 columns of ``sig`` (N, ≥ 6) [jet force, flow, pose]; its sample
+    goes to slot ``head``, the
+    reading (31, nb) at the truck's delay to ``reading``."""
+    for t in range(nb):
+        i = i0 + t
+        for a in range(N_LINEAR):
+            line[i, head, a] = (src[s + a, t] + bias[i, a]) + std[i, a] * noise[i, a]
+        for a in range(N_WHEELS):
+            k = N_LINEAR + a
+            line[i, head, k] = (app[a0 + a, t] + bias[i, k]) + std[i, k] * noise[i, k]
+        for a in range(N_MEAS - N_LINEAR - N_WHEELS):
+            k = N_LINEAR + N_WHEELS + a
+            line[i, head, k] = (sig[i, a] + bias[i, k]) + std[i, k] * noise[i, k]
+        for a in range(N_MEAS):
+            reading[a, t] = _delayed(line, i, head, delay, q, a)

@@ -131,12 +131,12 @@ class TruckSim:
                                                                c == "wheel_lift")
                                   for c in TERMINATIONS[1:]])
         self.per_truck = False
-        # whole control steps in one compiled loop (with the narrow map from LEAN_MIN_ENVS
-        # trucks on, as the plain path): a controller's own (Contract 2), or without one the
-        # core's plant loop where the one fused product does not apply (unilateral tyres)
-        own_law = loops_its_own_law(controller) and not getattr(
-            controller, "preview_distances_m", ())
-        self._linear_loop = (sensors.ideal and not max_delay_steps
+        # whole control steps in one compiled loop: a controller's own (Contract 2; with
+        # sensor errors if it reads them), or the core's plant loop for unilateral tyres
+        own_law = loops_its_own_law(controller) and not getattr(controller,
+                                                                "preview_distances_m", ())
+        exact = sensors.ideal and not max_delay_steps  # else: the laws that read sensors
+        self._linear_loop = ((exact or getattr(controller, "loop_reads_sensors", False))
                              and (own_law or (controller is None and self.unilateral)))
         self.lean = self.n >= LEAN_MIN_ENVS if lean is None else bool(lean)
         self.completer = LeanCompleter(self.lay_c, self.spec, self._kt)

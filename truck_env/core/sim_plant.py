@@ -121,6 +121,12 @@ def loop_step(sim: TruckSim, residual: np.ndarray, ext: np.ndarray) -> np.ndarra
         run_plant(x, meas, residual, w, road, w_plant, sim._loop_rows, sim.n_sub, sim.lim,
                   I_ACTUATOR.start, tail, out, reach, fed)
         base = sim._zero_base
+    elif sim.sensors is not None:  # the law reads the chain's readings, starting from seen
+        sensing = sim.sensors.loop_args(sim.n_sub, ext[:, sim._col_now:sim._col_now + N_SIG])
+        base = sim.controller.run_linear_loop(w_plant, sim._loop_rows, sim.seen, x, residual,
+                                              w, road, sim.n_sub, sim.lim, tail, out, reach,
+                                              fed, sensing=sensing)
+        sim.seen = sensing[0][6]  # the last instant's reading
     else:
         base = sim.controller.run_linear_loop(w_plant, sim._loop_rows, meas, x, residual, w,
                                               road, sim.n_sub, sim.lim, tail, out, reach, fed)

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from numba.extending import register_jitable
 
 from .params import BoomParams, TruckParams
 
@@ -70,41 +71,66 @@ def hinge_position_m(boom: BoomParams) -> np.ndarray:
     return np.array([-boom.boom_sign * boom.hinge_distance_m, 0.0, boom.hinge_height_m])
 
 
-def _nozzle_xyz(boom: BoomParams, cd: Any, sd: Any, cg: Any, sg: Any) -> tuple[Any, Any, Any]:
-    """The nozzle's (x, y, z) [m] from cos/sin of δ and γ (floats or arrays)."""
-    length, s = boom.boom_length_m, boom.boom_sign
-    return (s * (-boom.hinge_distance_m + length * cd * cg),
+@register_jitable
+def nozzle_xyz(s: float, length: float, hinge_d: float, hinge_h: float, cd: Any, sd: Any,
+               cg: Any, sg: Any) -> tuple[Any, Any, Any]:
+    """The nozzle's (x, y, z) [m] from the boom sign s, its length, the hinge's distance and
+    height [m] and cos/sin of δ and γ (floats or arrays; callable from compiled code)."""
+    return (s * (-hinge_d + length * cd * cg),
             -s * length * cd * sg,  # γ clockwise, like β
-            boom.hinge_height_m + length * sd)
+            hinge_h + length * sd)
 
 
-def _reaction_xyz(boom: BoomParams, ca: Any, sa: Any, s_psi: Any, c_psi: Any
-                  ) -> tuple[Any, Any, Any]:
+@register_jitable
+def reaction_xyz(s: float, ca: Any, sa: Any, s_psi: Any, c_psi: Any) -> tuple[Any, Any, Any]:
     """The reaction's unit vector from cos/sin of α and of ψ = β + γ (floats or arrays)."""
-    s = boom.boom_sign
     return -(s * ca * s_psi), -(s * ca * c_psi), -sa
 
 
-def _arms(r: tuple[Any, Any, Any], f: tuple[Any, Any, Any]) -> tuple[Any, Any, Any]:
+@register_jitable
+def lever_arms_xyz(x: Any, y: Any, z: Any, fx: Any, fy: Any, fz: Any) -> tuple[Any, Any, Any]:
     """[f_z, (r × f)_y, (r × f)_x]: heave; pitch z f_x − x f_z; roll y f_z − z f_y."""
-    (x, y, z), (fx, fy, fz) = r, f
     return fz, z * fx - x * fz, y * fz - z * fy
+
+
+@register_jitable
+def lever_arms_at(s: float, length: float, hinge_d: float, hinge_h: float, luffing: float,
+                  rotation: float, elevation: float, azimuth: float
+                  ) -> tuple[float, float, float]:
+    """:func:`jet_lever_arms` of one pose [rad] on floats (``math``: the same values as
+    numpy's here), the boom as in :func:`nozzle_xyz`; callable from compiled code."""
+    psi = azimuth + rotation
+    x, y, z = nozzle_xyz(s, length, hinge_d, hinge_h, math.cos(luffing), math.sin(luffing),
+                         math.cos(rotation), math.sin(rotation))
+    fx, fy, fz = reaction_xyz(s, math.cos(elevation), math.sin(elevation), math.sin(psi),
+                              math.cos(psi))
+    return lever_arms_xyz(x, y, z, fx, fy, fz)
+
+
+def boom_floats(boom: BoomParams) -> tuple[float, float, float, float]:
+    """(s, length, hinge distance, hinge height) of :func:`nozzle_xyz` and
+    :func:`lever_arms_at`."""
+    return boom.boom_sign, boom.boom_length_m, boom.hinge_distance_m, boom.hinge_height_m
 
 
 def _stacked(parts: tuple[Any, Any, Any]) -> np.ndarray:
     return np.stack(np.broadcast_arrays(*parts), axis=-1)
 
 
-def nozzle_position_m(boom: BoomParams, pose: BoomPose) -> np.ndarray:
-    """Nozzle position r (…, 3) in the body frame [m]."""
-    return _stacked(_nozzle_xyz(boom, np.cos(pose.luffing_rad), np.sin(pose.luffing_rad),
-                                np.cos(pose.rotation_rad), np.sin(pose.rotation_rad)))
+def _nozzle_of(boom: BoomParams, pose: BoomPose) -> tuple[Any, Any, Any]:
+    return nozzle_xyz(*boom_floats(boom), np.cos(pose.luffing_rad), np.sin(pose.luffing_rad),
+                      np.cos(pose.rotation_rad), np.sin(pose.rotation_rad))
 
 
 def _reaction_of(boom: BoomParams, pose: BoomPose) -> tuple[Any, Any, Any]:
     psi = np.add(pose.jet_azimuth_rad, pose.rotation_rad)
-    return _reaction_xyz(boom, np.cos(pose.jet_elevation_rad), np.sin(pose.jet_elevation_rad),
-                         np.sin(psi), np.cos(psi))
+    return reaction_xyz(boom.boom_sign, np.cos(pose.jet_elevation_rad),
+                        np.sin(pose.jet_elevation_rad), np.sin(psi), np.cos(psi))
+
+
+def nozzle_position_m(boom: BoomParams, pose: BoomPose) -> np.ndarray:
+    """Nozzle position r (…, 3) in the body frame [m]."""
+    return _stacked(_nozzle_of(boom, pose))
 
 
 def reaction_direction(boom: BoomParams, pose: BoomPose) -> np.ndarray:
@@ -122,22 +148,16 @@ def jet_lever_arms(boom: BoomParams, pose: BoomPose) -> np.ndarray:
 
 def jet_lever_arm_parts(boom: BoomParams, pose: BoomPose) -> tuple[Any, Any, Any]:
     """:func:`jet_lever_arms`' three components, not stacked (floats or arrays)."""
-    r = _nozzle_xyz(boom, np.cos(pose.luffing_rad), np.sin(pose.luffing_rad),
-                    np.cos(pose.rotation_rad), np.sin(pose.rotation_rad))
-    return _arms(r, _reaction_of(boom, pose))
+    return lever_arms_xyz(*_nozzle_of(boom, pose), *_reaction_of(boom, pose))
 
 
 def jet_lever_arms_floats(boom: BoomParams, luffing_rad: float, rotation_rad: float,
                           jet_elevation_rad: float, jet_azimuth_rad: float
                           ) -> tuple[float, float, float]:
-    """:func:`jet_lever_arms` of one pose on Python floats (the same operations: the same
-    values; ~1 µs against ~70 µs for numpy on one pose), for a controller's per-call use."""
-    psi = jet_azimuth_rad + rotation_rad
-    r = _nozzle_xyz(boom, math.cos(luffing_rad), math.sin(luffing_rad),
-                    math.cos(rotation_rad), math.sin(rotation_rad))
-    f = _reaction_xyz(boom, math.cos(jet_elevation_rad), math.sin(jet_elevation_rad),
-                      math.sin(psi), math.cos(psi))
-    return _arms(r, f)
+    """:func:`jet_lever_arms` of one pose on Python floats (the same values; ~1 µs against
+    ~14 µs for numpy on one pose), for a controller's per-call use."""
+    return lever_arms_at(*boom_floats(boom), luffing_rad, rotation_rad, jet_elevation_rad,
+                         jet_azimuth_rad)
 
 
 def jet_generalised_force(force_n: np.ndarray | float, boom: BoomParams,
