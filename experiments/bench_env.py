@@ -18,9 +18,10 @@ imported (the numbers printed say which setting was used).
 
 Rows "control_linear" use the opt-in ``road_sampling="control_linear"`` (road sampled at the
 control-step boundaries, linear in between: 2 samples per wheel and step instead of 10); the
-default rows use the exact plant-rate road. Rows "LQR+FF base", "20 ms lag" and
-"randomised" (domain randomisation with its defaults: a plant map per truck) time the other
-configurations the compiled loop runs. All medians are printed again in one table.
+default rows use the exact plant-rate road. Rows "LQR+FF base", "20 ms lag", "randomised"
+(domain randomisation with its defaults: a plant map per truck) and "realistic sensors"
+(the law reads the sensor chain in the loop) time the other configurations the compiled
+loop runs. All medians are printed again in one table.
 """
 
 from __future__ import annotations
@@ -142,11 +143,13 @@ def main() -> None:
                                                **scen, **uni), int(3000 * q), r)
         report(f"FireTruckAttitude-v0 single, {'MADRC base' if base else 'no base'}, "
                "unilateral", rate)
-    # the other looped configurations: the LQR law, MADRC with a servo lag, and MADRC with
-    # domain randomisation (a plant map per truck: blocks of one truck)
+    # the other looped configurations: the LQR law, MADRC with a servo lag, with domain
+    # randomisation (a plant map per truck: blocks of one truck) and with sensor errors
     others = (("LQR+FF base", {"base_controller": "lqr_ff"}),
               ("MADRC base, 20 ms lag", {"base_controller": "madrc", "actuator_lag_s": 0.02}),
-              ("MADRC base, randomised", {"base_controller": "madrc", "randomization": {}}))
+              ("MADRC base, randomised", {"base_controller": "madrc", "randomization": {}}),
+              ("MADRC base, realistic sensors", {"base_controller": "madrc",
+                                                 "sensors": "realistic"}))
     for name, kw in others:
         rate = _single(lambda k=kw: gym.make("FireTruckAttitude-v0", **scen, **k),
                        int(3000 * q), r)
