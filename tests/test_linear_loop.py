@@ -251,19 +251,23 @@ def test_a_subclass_with_its_own_law_takes_the_plain_path() -> None:
     np.testing.assert_array_equal(info["base_force_n"], 5000.0)
 
 
-def test_forces_beyond_the_bound_from_the_loop_raise() -> None:
-    """Contract 2's check (finite, |U| <= 1e30 N) holds inside the loop: an observer state
-    that makes the law's forces ~1e40 N from the first call on raises."""
+@pytest.mark.parametrize("kwargs", [{}, {"sensors": "realistic"}])
+def test_forces_beyond_the_bound_from_the_loop_raise(kwargs: dict) -> None:
+    """Contract 2's check (finite, |U| <= 1e30 N) holds inside the loop, with exact sensors
+    and with the loop reading the sensors: an observer state that makes the law's forces
+    ~1e40 N from the first call on raises (the saturated plant stays finite: only this
+    check can catch it)."""
     from truck_env.core.checks import NonFiniteError
 
-    env = gym.make("FireTruckAttitude-v0", base_controller="madrc")
+    env = gym.make("FireTruckAttitude-v0", base_controller="madrc", **kwargs)
     env.reset(seed=0)
     env.step(np.zeros(6, np.float32))
+    assert env.unwrapped.sim.linear_loop
     ctrl = env.unwrapped.sim.controller
     state = ctrl.get_state()
     state[0, :] = 1e40  # forces beyond 1e30 N from the first call on
     ctrl.set_state(state)
-    with pytest.raises(NonFiniteError):
+    with pytest.raises(NonFiniteError, match="base_controller returned non-finite"):
         env.step(np.zeros(6, np.float32))
 
 

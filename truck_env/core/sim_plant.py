@@ -130,10 +130,11 @@ def loop_step(sim: TruckSim, residual: np.ndarray, ext: np.ndarray) -> np.ndarra
     else:
         base = sim.controller.run_linear_loop(w_plant, sim._loop_rows, meas, x, residual, w,
                                               road, sim.n_sub, sim.lim, tail, out, reach, fed)
-        # NaN and ±inf make the sum of squares non-finite: the last call's forces, or an
-        # earlier call's that were not finite or beyond the bound (the loop keeps those)
-        if not np.vdot(base, base) <= MAX_FORCE_SQ:
-            raise non_finite_forces(base, f"at env step {sim.t}")
+    # a controller's forces (without one the base force is the zero row): NaN and ±inf make
+    # the sum of squares non-finite: the last call's forces, or an earlier call's that were
+    # not finite or beyond the bound (the loop keeps those)
+    if sim.controller is not None and not np.vdot(base, base) <= MAX_FORCE_SQ:
+        raise non_finite_forces(base, f"at env step {sim.t}")
     true_road = road[:, -N_WHEELS:]
     if sim.lean:  # the last plant step's applied force: its command saturated, as the loop,
         # or with servo lag the lag states
