@@ -48,12 +48,15 @@ def _rollout(base: str, loop: bool, n_envs: int, steps: int, **kwargs: object
     (1, {"sensors": "realistic"}),
     (3, {"sensors": "realistic", "randomization": DRAWN}),
     (LEAN_MIN_ENVS + 2, {"sensors": "realistic", "scenario_kwargs": {"duration_s": 0.5}}),
+    (3, {"sensors": "realistic", "scenario": "bump_two_sides", "tyre_contact": "unilateral",
+         "scenario_kwargs": {"height_m": 0.1, "speed_kmh": 20.0, "max_flow_lps": 0.0}}),
 ])
 def test_the_loop_reading_sensors_equals_the_plant_rate_path(base: str, n_envs: int,
                                                              kwargs: dict) -> None:
     """Realistic sensors alone (single env), with drawn delays, noise scales and servo lags
-    per truck (a map per truck), and in blocks with the narrow map across episode ends
-    (0.5 s episodes: autoresets restart the chain's rows)."""
+    per truck (a map per truck), in blocks with the narrow map across episode ends (0.5 s
+    episodes: autoresets restart the chain's rows), and with wheels that leave the road
+    (unilateral tyres over a 10 cm bump)."""
     kw = {"scenario": "paper_random", **kwargs}
     looped = _rollout(base, True, n_envs, 120, **kw)
     plain = _rollout(base, False, n_envs, 120, **kw)
