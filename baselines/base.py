@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from truck_env.core.plant_loop import run_plant
+from truck_env.core.sensor_chain import LoopSensors
 from truck_env.physics.params import N_WHEELS, TruckParams
 from truck_env.physics.sensors import I_ACTUATOR, N_MEAS
 from truck_env.physics.validation import check_int, check_real
@@ -99,15 +100,19 @@ class PassiveController(Controller):
         self._check_meas(meas)
         return self._zeros.copy()
 
+    loop_reads_sensors = True
+    """Contract 2: ``run_linear_loop`` takes ``sensing`` (it reads nothing itself)."""
+
     def run_linear_loop(self, plant_map: np.ndarray, rows: np.ndarray, meas: np.ndarray,
                         x: np.ndarray, residual: np.ndarray, w: np.ndarray, road: np.ndarray,
                         n_sub: int, limit_n: float, tail: np.ndarray, out: np.ndarray,
-                        reach: np.ndarray, fed: np.ndarray) -> np.ndarray:
+                        reach: np.ndarray, fed: np.ndarray,
+                        sensing: LoopSensors | None = None) -> np.ndarray:
         """A whole control step with zero force in the core's compiled plant loop (Contract
-        2's optional ``run_linear_loop``, :func:`truck_env.core.plant_loop.run_plant`);
-        returns the forces (zero)."""
+        2's optional ``run_linear_loop``, :func:`truck_env.core.plant_loop.run_plant`, which
+        also reads the sensors); returns the forces (zero)."""
         run_plant(x, meas, residual, w, road, plant_map, rows, n_sub, float(limit_n),
-                  I_ACTUATOR.start, tail, out, reach, fed)
+                  I_ACTUATOR.start, tail, out, reach, fed, sensing)
         return self._zeros
 
 

@@ -1,8 +1,8 @@
-"""The ADRC family's compiled loop with imperfect sensors equals the plant-rate path: at
-each plant instant the law reads the sensor chain's reading (noise, bias, delay,
-quantisation), the loop writes the chain's delay line and draws its noise in the same
-order, so the readings, observations and outputs agree to rounding (the plant's products
-summed in another order)."""
+"""The compiled loops with imperfect sensors equal the plant-rate path: at each plant
+instant the ADRC family's law reads the sensor chain's reading (noise, bias, delay,
+quantisation), the loop (also the core's plant loop without a controller) writes the
+chain's delay line and draws its noise in the same order, so the readings, observations
+and outputs agree to rounding (the plant's products summed in another order)."""
 
 from __future__ import annotations
 
@@ -20,11 +20,12 @@ DRAWN = {"sensor_delay_steps": (0, 5), "sensor_noise_scale": (0.0, 3.0),
 """Per-episode draws of the robust training recipe (agents/configs/ppo_robust.yaml)."""
 
 
-def _rollout(base: str, loop: bool, n_envs: int, steps: int, **kwargs: object
+def _rollout(base: str | None, loop: bool, n_envs: int, steps: int, **kwargs: object
              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(output rows, observations, last readings) of ``steps`` random-action steps (with
-    the vector env's autoresets), the controller with or without its loop."""
-    name = base if loop else _plain(base)
+    the vector env's autoresets), the controller with or without its loop (``base=None``:
+    no controller, the core's plant loop)."""
+    name = base if loop or base is None else _plain(base)
     if n_envs == 1:
         env = gym.make("FireTruckAttitude-v0", base_controller=name, **kwargs)
     else:
@@ -61,6 +62,26 @@ def test_the_loop_reading_sensors_equals_the_plant_rate_path(base: str, n_envs: 
     looped = _rollout(base, True, n_envs, 120, **kw)
     plain = _rollout(base, False, n_envs, 120, **kw)
     for a, b in zip(looped, plain, strict=True):
+        assert _rel(a, b) < 1e-9
+
+
+@pytest.mark.parametrize(("n_envs", "kwargs"), [
+    (1, {"sensors": "realistic"}),
+    (3, {"sensors": "realistic", "randomization": DRAWN}),
+    (LEAN_MIN_ENVS + 2, {"sensors": "realistic"}),
+])
+def test_the_cores_plant_loop_reads_sensors_as_the_plant_rate_path(n_envs: int,
+                                                                   kwargs: dict) -> None:
+    """Without a base controller (and with the passive suspension) the core's plant loop
+    reads the sensors for the observation: equal to the plant-rate path, which the passive
+    suspension without its loop and the full force as residual gives (the same forces)."""
+    kw = {"scenario": "paper_random", **kwargs}
+    plain = _rollout("passive", False, n_envs, 80, residual_scale=1.0, **kw)
+    for a, b in zip(_rollout(None, True, n_envs, 80, **kw), plain, strict=True):
+        assert _rel(a, b) < 1e-9
+    passive = (_rollout("passive", True, n_envs, 80, **kw),
+               _rollout("passive", False, n_envs, 80, **kw))
+    for a, b in zip(*passive, strict=True):
         assert _rel(a, b) < 1e-9
 
 

@@ -131,8 +131,8 @@ def _loop_args(n_envs: int, unilateral: bool) -> tuple[list, list, list]:
     tyres = [np.full((n_envs, N_WHEELS), 1e-4) if unilateral else no,
              np.zeros((n_envs, N_WHEELS)) if unilateral else no]
     out = np.zeros((n_envs, w_plant.shape[2]))
-    exact = [*NO_SENSORS, NO_GEO]  # the law loops' sensor arguments: exact sensors
-    return ([*law, out, *tyres, *exact], [*plant, out, *tyres],
+    exact = [*NO_SENSORS, NO_GEO]  # the loops' sensor arguments: exact sensors
+    return ([*law, out, *tyres, *exact], [*plant, out, *tyres, *NO_SENSORS],
             [*law_lqr, out, *tyres, *exact])
 
 

@@ -15,9 +15,10 @@ one BLAS product with the map transposed (:func:`block_maps`, numba's ``np.dot``
 saturation, the road and the law loops over the block's trucks. With fewer trucks, or a map
 per truck, every truck is a block of width 1: its plant steps are matrix-vector products
 (BLAS, the map transposed once per call, or per truck with a map per truck), its output
-row a loop over the map's rows. Parts over threads hold whole blocks, so the threaded version gives the bits of one thread;
-blocks of one and of WIDTH agree to rounding (BLAS sums in its own order;
-tests/test_loop_kernels.py).
+row a loop over the map's rows. Parts over threads hold whole blocks, so the threaded
+version gives the bits of one thread; blocks of one and of WIDTH agree to rounding (BLAS
+sums in its own order; tests/test_loop_kernels.py). With sensor errors the loops also read
+the sensors at every plant instant (:func:`truck_env.core.sensor_chain.sense_block`).
 """
 
 from __future__ import annotations
@@ -29,8 +30,9 @@ import numba
 import numpy as np
 
 from ..physics.params import N_WHEELS
-from ..physics.plant import N_BODY
-from ..physics.sensors import I_ATTITUDE
+from ..physics.plant import N_BODY, N_STATE
+from ..physics.sensors import I_ATTITUDE, N_LINEAR, N_MEAS
+from .sensor_chain import NO_SENSORS, LoopSensors, SensorArgs, sense_block
 
 WIDTH = 64
 """Trucks per block (measured with MADRC, one thread, the law loop per control step: at
@@ -220,11 +222,18 @@ def block_maps(wp: np.ndarray, rows: np.ndarray, s: int, width: int, n_lin: int 
 def _plant_blocks(i0: int, i1: int, width: int, x: np.ndarray, meas: np.ndarray,
                   r: np.ndarray, w: np.ndarray, road: np.ndarray, wp: np.ndarray,
                   rows: np.ndarray, n_sub: int, lim: float, act0: int, tail: np.ndarray,
-                  out: np.ndarray, reach: np.ndarray, fed: np.ndarray) -> None:
-    """:func:`_plant_range`'s loop over the blocks (inlined into it twice)."""
+                  out: np.ndarray, reach: np.ndarray, fed: np.ndarray, sens: SensorArgs,
+                  head0: int) -> None:
+    """:func:`_plant_range`'s loop over the blocks (inlined into it twice); with sensors
+    (``sens`` not empty) each plant instant's reading into the chain, the last into its
+    ``seen`` output (:func:`truck_env.core.sensor_chain.sense_block`)."""
+    noise, bias, std, line, delay, q, seen, sig_now = sens
+    sensing = noise.shape[0] > 0
     s = x.shape[1]
-    inp, nxt, res, yb, rb, fb = block_arrays(wp, s, width)
-    adv, fin = block_maps(wp, rows, s, width)
+    inp, nxt, res, yb, rb, fb = block_arrays(wp, s, width, N_LINEAR if sensing else 3)
+    adv, fin = block_maps(wp, rows, s, width, N_LINEAR if sensing else 3)
+    reading = np.empty((N_MEAS, width))
+    lagged = rows[3] != rows[0]
     for j0 in range(i0, i1, width):
         nb = 1 if width == 1 else min(width, i1 - j0)  # a constant in the copy for width 1
         m = wp[j0] if wp.shape[0] > 1 else wp[0]
@@ -235,22 +244,33 @@ def _plant_blocks(i0: int, i1: int, width: int, x: np.ndarray, meas: np.ndarray,
             drive(j, j0, nb, fb, rb, lim, road, reach, rows, inp)
             if j < n_sub - 1:
                 advance(adv, s, nb, inp, nxt, yb)
+                if sensing:  # plant instant j + 1, its applied forces in inp's row rows[3]
+                    sense_block(j0, nb, nxt, s, inp, rows[3], sig_now, noise[j], bias, std,
+                                line, (head0 + j + 1) % line.shape[1], delay, q, reading)
         finish(j0, nb, m, fin, rows, fb, inp, res, out, fed)
+        if sensing:  # the last instant: the output row; applied = the lag states or u
+            sense_block(j0, nb, res, s, res if lagged else inp,
+                        N_STATE if lagged else rows[0], tail, noise[n_sub - 1], bias, std,
+                        line, (head0 + n_sub) % line.shape[1], delay, q, reading)
+            for t in range(nb):
+                for a in range(N_MEAS):
+                    seen[j0 + t, a] = reading[a, t]
 
 
 @numba.njit(cache=True, nogil=True)
 def _plant_range(i0: int, i1: int, width: int, x: np.ndarray, meas: np.ndarray,
                  r: np.ndarray, w: np.ndarray, road: np.ndarray, wp: np.ndarray,
                  rows: np.ndarray, n_sub: int, lim: float, act0: int, tail: np.ndarray,
-                 out: np.ndarray, reach: np.ndarray, fed: np.ndarray) -> None:
+                 out: np.ndarray, reach: np.ndarray, fed: np.ndarray, sens: SensorArgs,
+                 head0: int) -> None:
     """:func:`run_plant` for trucks i0 … i1−1, blocks of ``width``; blocks of one in a copy
     of the loop compiled for that width (as ``baselines.loop_kernel._law_range``)."""
     if width == 1:
         _plant_blocks(i0, i1, 1, x, meas, r, w, road, wp, rows, n_sub, lim, act0, tail, out,
-                      reach, fed)
+                      reach, fed, sens, head0)
     else:
         _plant_blocks(i0, i1, width, x, meas, r, w, road, wp, rows, n_sub, lim, act0, tail,
-                      out, reach, fed)
+                      out, reach, fed, sens, head0)
 
 
 def run_split(kernel: Callable[..., None], n: int, *args: object, block: int = 1) -> None:
@@ -289,7 +309,7 @@ def run_split(kernel: Callable[..., None], n: int, *args: object, block: int = 1
 def run_plant(x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
               road: np.ndarray, wp: np.ndarray, rows: np.ndarray, n_sub: int, lim: float,
               act0: int, tail: np.ndarray, out: np.ndarray, reach: np.ndarray,
-              fed: np.ndarray) -> None:
+              fed: np.ndarray, sensing: LoopSensors | None = None) -> None:
     """One control step of every truck with zero base force: n_sub plant steps, the forces
     the residual ``r`` (N, 6) [N] saturated at ±``lim``.
 
@@ -299,9 +319,11 @@ def run_plant(x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
     plant map (module docstring; K = 1 shared or K = N per truck), ``rows`` its first rows of
     u, w and road (and the applied forces' row, which only a law reads); ``reach`` (N, 6)
     the static tyre deflections δ0 [m] with unilateral tyres (the road fed last into
-    ``fed`` (N, 6)) or empty. Writes each truck's output row to
-    ``out``."""
+    ``fed`` (N, 6)) or empty. Writes each truck's output row to ``out``. ``sensing``
+    (:meth:`truck_env.core.sensor_chain.SensorChain.loop_args`): the loop also reads the
+    sensors at each plant instant (for the chain's delay line and the last reading)."""
     n = x.shape[0]
+    sens, head0 = NO_SENSORS if sensing is None else sensing
     width = block_width(n, wp.shape[0])
     run_split(_plant_range, n, width, x, meas, r, w, road, wp, rows, n_sub, lim, act0, tail,
-              out, reach, fed, block=width)
+              out, reach, fed, sens, head0, block=width)

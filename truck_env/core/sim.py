@@ -131,13 +131,13 @@ class TruckSim:
                                                                c == "wheel_lift")
                                   for c in TERMINATIONS[1:]])
         self.per_truck = False
-        # whole control steps in one compiled loop: a controller's own (Contract 2; with
-        # sensor errors if it reads them), or the core's plant loop for unilateral tyres
+        # whole control steps in one compiled loop: a controller's own, or the core's
         own_law = loops_its_own_law(controller) and not getattr(controller,
                                                                 "preview_distances_m", ())
-        exact = sensors.ideal and not max_delay_steps  # else: the laws that read sensors
-        self._linear_loop = ((exact or getattr(controller, "loop_reads_sensors", False))
-                             and (own_law or (controller is None and self.unilateral)))
+        exact = sensors.ideal and not max_delay_steps
+        reads = exact or getattr(controller, "loop_reads_sensors", False)
+        self._linear_loop = ((own_law and reads)
+                             or (controller is None and (self.unilateral or not exact)))
         self.lean = self.n >= LEAN_MIN_ENVS if lean is None else bool(lean)
         self.completer = LeanCompleter(self.lay_c, self.spec, self._kt)
         self._col_now = N_JET + N_WHEELS * self.n_road  # ext column of [sig(k) | 1]

@@ -117,19 +117,23 @@ def loop_step(sim: TruckSim, residual: np.ndarray, ext: np.ndarray) -> np.ndarra
     fed = np.empty((sim.n, N_WHEELS)) if sim.unilateral else _NO_REACH
     x, meas = sim.out[:, :sim.s], sim.out[:, sim._sl_meas]
     w, tail = ext[:, :N_JET], ext[:, -1 - N_SIG:]
+    sensing = None  # with sensors: the loop reads them, starting from the last reading
+    if sim.sensors is not None:
+        sensing = sim.sensors.loop_args(sim.n_sub, ext[:, sim._col_now:sim._col_now + N_SIG])
+        meas = sim.seen
     if sim.controller is None:  # the action is the force: the core's own plant loop
         run_plant(x, meas, residual, w, road, w_plant, sim._loop_rows, sim.n_sub, sim.lim,
-                  I_ACTUATOR.start, tail, out, reach, fed)
+                  I_ACTUATOR.start, tail, out, reach, fed, sensing)
         base = sim._zero_base
-    elif sim.sensors is not None:  # the law reads the chain's readings, starting from seen
-        sensing = sim.sensors.loop_args(sim.n_sub, ext[:, sim._col_now:sim._col_now + N_SIG])
-        base = sim.controller.run_linear_loop(w_plant, sim._loop_rows, sim.seen, x, residual,
-                                              w, road, sim.n_sub, sim.lim, tail, out, reach,
-                                              fed, sensing=sensing)
-        sim.seen = sensing[0][6]  # the last instant's reading
+    elif sensing is not None:
+        base = sim.controller.run_linear_loop(w_plant, sim._loop_rows, meas, x, residual, w,
+                                              road, sim.n_sub, sim.lim, tail, out, reach, fed,
+                                              sensing=sensing)
     else:
         base = sim.controller.run_linear_loop(w_plant, sim._loop_rows, meas, x, residual, w,
                                               road, sim.n_sub, sim.lim, tail, out, reach, fed)
+    if sensing is not None:
+        sim.seen = sensing[0][6]  # the last instant's reading
     # a controller's forces (without one the base force is the zero row): NaN and ±inf make
     # the sum of squares non-finite: the last call's forces, or an earlier call's that were
     # not finite or beyond the bound (the loop keeps those)
