@@ -185,6 +185,7 @@ class ADRCController(Controller):
         self._pose_key: Any = None
         self._h: Any = None
         self._kernel_consts: np.ndarray | None = None  # run_linear_loop's, made at first use
+        self._loop_geo = np.array([*boom_floats(params.boom), *self.inertias])  # _jet_terms
         self._loop_work: tuple[np.ndarray, ...] = ()
         if self._fast:
             self._init_floats()
@@ -261,13 +262,11 @@ class ADRCController(Controller):
             # its state, start flags, jet terms and forces, reused by every call
             self._loop_work = (np.zeros((n, N_Z)), np.zeros(n, dtype=bool),
                                np.zeros((n, N_HELD)), np.zeros((n, N_WHEELS)))
-            # the jet terms' geometry for a loop that reads sensors (loop_kernel._jet_terms)
-            self._loop_geo = np.array([*boom_floats(self.params.boom), *self.inertias])
         z, start, d, base = self._loop_work
         if self._fast:  # the float backend's state and, for MADRC, F_l·H on floats
             z[0] = self._zf
             start[0] = self._start_pending
-            if self.jet_model:
+            if self.jet_model and sensing is None:  # (with sensors: at each reading, in the loop)
                 h = self._jet_gain_floats(meas[0, I_POSE].tolist())
                 f_l = float(meas[0, I_JET_FORCE])
                 d[0, :3] = (f_l * h[0], f_l * h[1], f_l * h[2])
@@ -275,7 +274,7 @@ class ADRCController(Controller):
             z[:] = self._z.transpose(2, 1, 0).reshape(n, 9)  # channel-major rows
             np.logical_and(self._pending, self._start_pending, out=start)
             self._pending[:] = False
-            if self.jet_model:  # F_l·H (eq 30) at the measured pose, held over the step
+            if self.jet_model and sensing is None:  # F_l·H (eq 30), held over the step
                 np.multiply(self._h_batch(meas[:, I_POSE]).T, meas[:, I_JET_FORCE, None],
                             out=d[:, :3])
         self._start_pending = False

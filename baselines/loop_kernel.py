@@ -16,6 +16,9 @@ the applied forces (the saturated command, or with servo lag the lag states: ``r
 the jet force and pose of the step's start (held over the control step in the env's
 measurement), at a start the rates of the reading it starts from; the LQR reads the plant
 state itself, which its sensors reconstruct exactly (:func:`baselines.lqr.state_reconstruction`).
+With imperfect sensors (the ADRC law only) the readings are the sensor chain's at each plant
+instant (truck_env.core.sensor_chain.sense_block), MADRC's jet terms at each read pose
+(:func:`_jet_terms`).
 """
 
 from __future__ import annotations
@@ -223,7 +226,7 @@ def _law_blocks(i0: int, i1: int, width: int, law: int, c: np.ndarray, z: np.nda
     # states (rows of x, updated by each plant step); with sensors their reading's
     u_true = inp[rows[3]:rows[3] + N_WHEELS]
     u = reading[N_LINEAR:N_LINEAR + N_WHEELS] if sensing else u_true
-    lagged = rows[3] != rows[0]
+    lagged = rows[3] != rows[0]  # applied forces in x (lag states), not the input u
 
     for j0 in range(i0, i1, width):
         nb = 1 if width == 1 else min(width, i1 - j0)  # a constant in the copy for width 1
@@ -271,9 +274,9 @@ def _law_blocks(i0: int, i1: int, width: int, law: int, c: np.ndarray, z: np.nda
                     _reading_to_law(nb, reading, yb, geo, db)
         finish(j0, nb, m, fin, rows, fb, inp, res, out, fed)
         if sensing:  # the last instant: the output row; applied = the lag states or u
-            sense_block(j0, nb, res, s, res if lagged else inp, N_STATE if lagged else rows[0],
-                        tail, noise[n_sub - 1], bias, std, line,
-                        (head0 + n_sub) % line.shape[1], delay, q, reading)
+            sense_block(j0, nb, res, s, res if lagged else inp, rows[3], tail,
+                        noise[n_sub - 1], bias, std, line, (head0 + n_sub) % line.shape[1],
+                        delay, q, reading)
             for t in range(nb):
                 for a in range(N_MEAS):
                     seen[j0 + t, a] = reading[a, t]

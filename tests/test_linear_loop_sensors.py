@@ -67,7 +67,8 @@ def test_the_loop_reading_sensors_equals_the_plant_rate_path(base: str, n_envs: 
 
 @pytest.mark.parametrize(("n_envs", "kwargs"), [
     (1, {"sensors": "realistic"}),
-    (3, {"sensors": "realistic", "randomization": DRAWN}),
+    (1, {"sensors": "realistic", "actuator_lag_s": 0.02}),  # no delay: the last instant's
+    (3, {"sensors": "realistic", "randomization": DRAWN}),  # applied forces are the lag's
     (LEAN_MIN_ENVS + 2, {"sensors": "realistic"}),
 ])
 def test_the_cores_plant_loop_reads_sensors_as_the_plant_rate_path(n_envs: int,
@@ -118,3 +119,29 @@ def test_the_chain_hands_a_loop_the_noise_of_its_reads() -> None:
         g.standard_normal(31)  # the bias
         g.standard_normal(31)  # the reset instant's noise
         np.testing.assert_array_equal(noise[:, i], g.standard_normal((n_reads, 31)))
+
+
+def test_a_subclass_that_overrides_the_loop_with_the_plain_signature_is_not_sent_sensors(
+        ) -> None:
+    """loop_reads_sensors belongs to the class that defines run_linear_loop: a subclass
+    that overrides the loop with Contract 2's plain signature (no ``sensing``) takes the
+    plant-rate path with sensor errors, and its loop with exact sensors."""
+    from baselines.adrc import ADRCController
+    from baselines.registry import default_gains
+    from truck_env.controllers import register_controller
+
+    class Counting(ADRCController):
+        def run_linear_loop(self, plant_map, rows, meas, x, residual, w, road, n_sub,
+                            limit_n, tail, out, reach, fed):
+            return super().run_linear_loop(plant_map, rows, meas, x, residual, w, road,
+                                           n_sub, limit_n, tail, out, reach, fed)
+
+    register_controller("test_counting_madrc", lambda params, dt_s, n_envs: Counting(
+        params, dt_s, n_envs, gains=default_gains("madrc"), jet_model=True))
+    for kwargs, loops in (({"sensors": "realistic"}, False), ({}, True)):
+        env = gym.make("FireTruckAttitude-v0", base_controller="test_counting_madrc",
+                       **kwargs)
+        assert env.unwrapped.sim.linear_loop == loops
+        env.reset(seed=0)
+        for _ in range(3):
+            env.step(np.zeros(6, np.float32))

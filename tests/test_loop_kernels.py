@@ -208,6 +208,12 @@ def test_blocks_are_as_even_as_they_can_be(n: int, width: int) -> None:
     assert block_width(n, n) == 1  # a map per truck: one truck at a time
 
 
+def test_the_attitude_leads_the_linear_measurement() -> None:
+    """plant_loop.advance_map advances x⁺ and the first columns of the linear measurement,
+    the attitude reading among them only because the attitude comes first."""
+    assert I_ATTITUDE.start == 0
+
+
 def test_blocks_wider_than_one_truck_refuse_a_map_per_truck() -> None:
     """A block holds one map entry for all its trucks: with a map per truck only blocks of
     one are right, and a wider block raises (also from a thread of run_split)."""

@@ -123,16 +123,19 @@ def test_lever_arms_are_virtual_work_of_r_cross_f(geometry, delta, gamma, alpha,
 @pytest.mark.parametrize("geometry", GEOMETRIES)
 def test_float_lever_arms_and_gain_are_the_array_ones(geometry: str) -> None:
     """The float forms a controller calls once per plant step (jet_lever_arms_floats,
-    jet_acceleration_gain_floats) give the array functions' values bit for bit, and a
-    batch of poses the values of each pose alone."""
+    jet_acceleration_gain_floats: ``math``'s sin and cos) give the array functions' values
+    to an ulp (numpy's SIMD sin/cos can differ from libm's by one on some CPUs; equal here),
+    and a batch of poses the values of each pose alone, bit for bit."""
     params = replace(TruckParams(), boom=BoomParams(geometry=geometry))
     poses = np.random.default_rng(4).uniform(-3.0, 3.0, (500, 4))
     arms = spray.jet_lever_arms(params.boom, BoomPose(*poses.T))
     inertias = body_inertias(params)
     gain = spray.jet_acceleration_gain(params, BoomPose(*poses.T), inertias)
     for p, a, h in zip(poses.tolist(), arms, gain, strict=True):
-        assert spray.jet_lever_arms_floats(params.boom, *p) == tuple(a.tolist())
-        assert spray.jet_acceleration_gain_floats(params, p, inertias) == h.tolist()
+        np.testing.assert_allclose(spray.jet_lever_arms_floats(params.boom, *p), a,
+                                   rtol=1e-15, atol=1e-15)
+        np.testing.assert_allclose(spray.jet_acceleration_gain_floats(params, p, inertias), h,
+                                   rtol=1e-15, atol=1e-19)
         assert spray.jet_lever_arms(params.boom, BoomPose(*p)).tolist() == a.tolist()
 
 

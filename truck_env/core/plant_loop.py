@@ -30,7 +30,7 @@ import numba
 import numpy as np
 
 from ..physics.params import N_WHEELS
-from ..physics.plant import N_BODY, N_STATE
+from ..physics.plant import N_BODY
 from ..physics.sensors import I_ATTITUDE, N_LINEAR, N_MEAS
 from .sensor_chain import NO_SENSORS, LoopSensors, SensorArgs, sense_block
 
@@ -233,7 +233,7 @@ def _plant_blocks(i0: int, i1: int, width: int, x: np.ndarray, meas: np.ndarray,
     inp, nxt, res, yb, rb, fb = block_arrays(wp, s, width, N_LINEAR if sensing else 3)
     adv, fin = block_maps(wp, rows, s, width, N_LINEAR if sensing else 3)
     reading = np.empty((N_MEAS, width))
-    lagged = rows[3] != rows[0]
+    lagged = rows[3] != rows[0]  # applied forces in x (lag states), not the input u
     for j0 in range(i0, i1, width):
         nb = 1 if width == 1 else min(width, i1 - j0)  # a constant in the copy for width 1
         m = wp[j0] if wp.shape[0] > 1 else wp[0]
@@ -249,9 +249,9 @@ def _plant_blocks(i0: int, i1: int, width: int, x: np.ndarray, meas: np.ndarray,
                                 line, (head0 + j + 1) % line.shape[1], delay, q, reading)
         finish(j0, nb, m, fin, rows, fb, inp, res, out, fed)
         if sensing:  # the last instant: the output row; applied = the lag states or u
-            sense_block(j0, nb, res, s, res if lagged else inp,
-                        N_STATE if lagged else rows[0], tail, noise[n_sub - 1], bias, std,
-                        line, (head0 + n_sub) % line.shape[1], delay, q, reading)
+            sense_block(j0, nb, res, s, res if lagged else inp, rows[3], tail,
+                        noise[n_sub - 1], bias, std, line, (head0 + n_sub) % line.shape[1],
+                        delay, q, reading)
             for t in range(nb):
                 for a in range(N_MEAS):
                     seen[j0 + t, a] = reading[a, t]
@@ -317,7 +317,8 @@ def run_plant(x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
     column ``act0``); ``w`` (N, 3) the held jet input; ``road`` (N, 6·n_sub) the road at each
     plant step [m]; ``tail`` (N, 7) [sig | 1] at the step's end; ``wp`` (K, n_in, n_out) the
     plant map (module docstring; K = 1 shared or K = N per truck), ``rows`` its first rows of
-    u, w and road (and the applied forces' row, which only a law reads); ``reach`` (N, 6)
+    u, w and road (and the applied forces' row, which a law and the sensors read);
+    ``reach`` (N, 6)
     the static tyre deflections δ0 [m] with unilateral tyres (the road fed last into
     ``fed`` (N, 6)) or empty. Writes each truck's output row to ``out``. ``sensing``
     (:meth:`truck_env.core.sensor_chain.SensorChain.loop_args`): the loop also reads the

@@ -160,11 +160,11 @@ def sense_block(i0: int, nb: int, src: np.ndarray, s: int, app: np.ndarray, a0: 
                 reading: np.ndarray) -> None:
     """One plant instant's readings of the trucks i0 … i0+nb−1 of a compiled loop's block
     (:meth:`SensorChain.read`'s operations, the chain's arrays; ``noise`` this instant's
-    (N, 31) row of :meth:`SensorChain.take`): the true row is the linear measurement (rows
-    s … s+19 of ``src``, truck last), the applied forces (rows a0 … a0+6 of ``app``) and the
-    signals, the first 6 columns of ``sig`` (N, ≥ 6) [jet force, flow, pose]; its sample
-    goes to slot ``head``, the
-    reading (31, nb) at the truck's delay to ``reading``."""
+    (N, 31) row of :meth:`SensorChain.take`): the true row is the linear measurement (the 19
+    rows from s of ``src``, truck last), the applied forces (the 6 rows from a0 of ``app``)
+    and the signals, the first 6 columns of ``sig`` (N, ≥ 6) [jet force, flow, pose]; its
+    sample goes to slot ``head``, the reading (31, nb) at the truck's delay to
+    ``reading``."""
     for t in range(nb):
         i = i0 + t
         for a in range(N_LINEAR):

@@ -23,8 +23,8 @@ no physics of its own:
 * reward terms and termination codes from the fused outputs;
 * with a base controller, imperfect sensors or unilateral tyres, n plant-rate products per
   control step (:mod:`truck_env.core.sim_plant`), or the controller's own compiled loop over
-  them (Contract 2's ``run_linear_loop``, or without a controller and with unilateral tyres
-  the core's :mod:`truck_env.core.plant_loop`; ``TruckSim.linear_loop``);
+  them (Contract 2's ``run_linear_loop``, or without a controller, with unilateral tyres or
+  imperfect sensors, the core's :mod:`truck_env.core.plant_loop`; ``TruckSim.linear_loop``);
   resets in :mod:`truck_env.core.sim_reset`, refills in :mod:`truck_env.core.sim_fill`, info
   dicts in :mod:`truck_env.core.sim_info`;
 * the single env (N = 1, wide product) steps through :mod:`truck_env.core.sim_one`: the same maps
@@ -68,7 +68,7 @@ from .sensor_chain import SensorChain
 from .sim_fill import fill_many, preview, signals
 from .sim_info import info_batch, info_row
 from .sim_one import OneTruck
-from .sim_plant import loop_rows, loops_its_own_law, substeps
+from .sim_plant import loop_reads_sensors, loop_rows, loops_its_own_law, substeps
 from .sim_reset import reset_trucks
 from .spec import EpisodeSpec
 from .steps import (
@@ -131,11 +131,11 @@ class TruckSim:
                                                                c == "wheel_lift")
                                   for c in TERMINATIONS[1:]])
         self.per_truck = False
-        # whole control steps in one compiled loop: a controller's own, or the core's
+        # a compiled loop: a controller's own, or the core's (no controller, not fused)
         own_law = loops_its_own_law(controller) and not getattr(controller,
                                                                 "preview_distances_m", ())
         exact = sensors.ideal and not max_delay_steps
-        reads = exact or getattr(controller, "loop_reads_sensors", False)
+        reads = exact or loop_reads_sensors(controller)
         self._linear_loop = ((own_law and reads)
                              or (controller is None and (self.unilateral or not exact)))
         self.lean = self.n >= LEAN_MIN_ENVS if lean is None else bool(lean)
@@ -363,9 +363,10 @@ class TruckSim:
     @property
     def linear_loop(self) -> bool:
         """Whether a compiled loop takes the control steps: the controller's (Contract 2's
-        ``run_linear_loop``) or, without a controller, the core's plant loop
-        (:mod:`truck_env.core.plant_loop`, with unilateral tyres); decided at construction,
-        with the map width and fast paths."""
+        ``run_linear_loop``; with sensor errors only one that reads them) or, without a
+        controller, the core's plant loop (:mod:`truck_env.core.plant_loop`, with unilateral
+        tyres or sensor errors); decided at construction, with the map width and fast
+        paths."""
         return self._linear_loop
 
     @property

@@ -1,12 +1,14 @@
 """The plant-rate path of :meth:`TruckSim.step <truck_env.core.sim.TruckSim.step>`.
 
-With a base controller (Contract 2), imperfect sensors or unilateral tyres a control step is n
-plant steps, one product each: the controller is called at every plant instant on that
-instant's reading (and, if it asks for it, the road preview ahead of the front axle), its forces
-are checked, the residual added and saturated; with unilateral tyres each step's road input is
-the effective road of :mod:`truck_env.physics.tyre_contact`. Without any of them,
-``TruckSim.step`` takes one fused product instead; the single env has its own N = 1 version
-(:mod:`truck_env.core.sim_one`).
+With a base controller (Contract 2) a control step is n plant steps, one product each: the
+controller is called at every plant instant on that instant's reading (and, if it asks for
+it, the road preview ahead of the front axle), its forces are checked, the residual added and
+saturated; with unilateral tyres each step's road input is the effective road of
+:mod:`truck_env.physics.tyre_contact`. A compiled loop takes the whole step where one applies
+(:func:`loop_step`: the controller's own, or without a controller, with unilateral tyres or
+imperfect sensors, the core's plant loop). Without a controller, sensor errors and unilateral
+tyres ``TruckSim.step`` takes one fused product instead; the single env has its own N = 1
+version (:mod:`truck_env.core.sim_one`).
 """
 
 from __future__ import annotations
@@ -31,9 +33,9 @@ if TYPE_CHECKING:
 
 def substeps(sim: TruckSim, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
     """n plant steps with the base controller called at each (Contract 2), each seeing
-    the reading of its plant instant (the sensors' or the true measurement). Without a
-    base controller (imperfect sensors, or unilateral tyres through the core's plant loop)
-    the action is the force itself."""
+    the reading of its plant instant (the sensors' or the true measurement), or the whole
+    step in a compiled loop (:func:`loop_step`, the only way without a controller: the
+    action is then the force itself)."""
     s, lim = sim.s, sim.lim
     ctrl, sensors = sim.controller, sim.sensors
     scale = lim if ctrl is None else sim.actuator.residual_scale * lim
@@ -49,26 +51,18 @@ def substeps(sim: TruckSim, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
     meas = out[:, sim._sl_meas] if sensors is None else sim.seen
     last = sim.n_sub - 1
     # the whole control step's previews in one pass: one road lookup instead of n
-    previews = controller_previews(sim) if ctrl is not None and sim._ctrl_preview.size \
-        else None
+    previews = controller_previews(sim) if sim._ctrl_preview.size else None
     # unilateral tyres: each truck's static tyre deflection δ0 [m], once per control step
     reach = sim.static_tyre / sim._kt if sim.unilateral else None
     for j in range(sim.n_sub):
         tail = tail_next if j == last else tail_now
         sig = tail[:, :N_SIG]
-        if ctrl is None:
-            base = sim._zero_base
-        else:
-            if previews is not None:
-                base = ctrl.compute(meas, previews[:, j])
-            else:
-                base = ctrl.compute(meas)
-            if getattr(base, "shape", None) != sim._zero_base.shape or \
-                    base.dtype.kind != "f":
-                base = checked_forces(base, sim.n)
-            # NaN and ±inf make the sum of squares non-finite: one product per plant step
-            if not np.vdot(base, base) <= MAX_FORCE_SQ:
-                raise non_finite_forces(base, f"at plant step {j} of env step {sim.t}")
+        base = ctrl.compute(meas) if previews is None else ctrl.compute(meas, previews[:, j])
+        if getattr(base, "shape", None) != sim._zero_base.shape or base.dtype.kind != "f":
+            base = checked_forces(base, sim.n)
+        # NaN and ±inf make the sum of squares non-finite: one product per plant step
+        if not np.vdot(base, base) <= MAX_FORCE_SQ:
+            raise non_finite_forces(base, f"at plant step {j} of env step {sim.t}")
         u = np.add(base, residual)
         np.minimum(u, lim, out=u)
         np.maximum(u, -lim, out=u)
@@ -171,16 +165,30 @@ _NO_REACH = np.zeros((0, N_WHEELS))
 """run_linear_loop's ``reach`` and ``fed`` for bilateral tyres (numba takes no None)."""
 
 
+def _loop_owner(controller: object) -> type | None:
+    """The class of ``controller`` that defines ``run_linear_loop`` (Contract 2), or None."""
+    return next((c for c in type(controller).__mro__ if "run_linear_loop" in c.__dict__),
+                None)
+
+
 def loops_its_own_law(controller: object) -> bool:
     """Whether ``controller`` offers ``run_linear_loop`` (Contract 2) for its own law: a
     subclass that overrides ``compute`` below the class that defines the loop does not (the
     loop would run the parent's law)."""
-    mro = type(controller).__mro__
-    owner = next((c for c in mro if "run_linear_loop" in c.__dict__), None)
+    owner = _loop_owner(controller)
     if owner is None:
         return False
+    mro = type(controller).__mro__
     law = next((c for c in mro if "compute" in c.__dict__), owner)
     return mro.index(law) >= mro.index(owner)
+
+
+def loop_reads_sensors(controller: object) -> bool:
+    """Whether the class that defines ``controller``'s ``run_linear_loop`` declares
+    ``loop_reads_sensors = True`` (its loop takes ``sensing=``): a subclass that overrides
+    the loop with Contract 2's plain signature does not inherit the flag."""
+    owner = _loop_owner(controller)
+    return owner is not None and bool(owner.__dict__.get("loop_reads_sensors", False))
 
 
 def loop_rows(sim: TruckSim) -> np.ndarray:
