@@ -14,6 +14,8 @@ values, so a truck's readings do not depend on the other trucks (single = vector
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numba
 import numpy as np
 
@@ -25,17 +27,35 @@ NOISE_BUDGET_FLOATS = 8_000_000
 """Noise samples kept ahead for all trucks together (64 MB of float64)."""
 _NO_QUANTIZATION = np.zeros(0)
 """``_read``'s resolutions without quantisation (numba takes no None)."""
-SensorArgs = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray,
-                   np.ndarray, np.ndarray]
-"""A compiled loop's sensor arrays (:meth:`SensorChain.loop_args`): noise rows (n, N, 31),
-bias, std (N, 31), the delay line (N, L, 31), delays (N,), resolutions (31,) or (0,), the
-last reading's output (N, 31) and the signals held over the step (N, 6)."""
+class SensorArgs(NamedTuple):
+    """A compiled loop's sensor arrays (:meth:`SensorChain.loop_args`; numba takes the
+    named tuple as it is)."""
+
+    noise: np.ndarray
+    """The noise rows of the step's plant instants (n, N, 31)."""
+    bias: np.ndarray
+    """(N, 31) [SI]."""
+    std: np.ndarray
+    """Noise standard deviations (N, 31) [SI]."""
+    line: np.ndarray
+    """The delay line (N, L, 31), written by the loop."""
+    delay: np.ndarray
+    """Delays (N,) [plant steps]."""
+    q: np.ndarray
+    """Resolutions (31,), or (0,) without quantisation."""
+    seen: np.ndarray
+    """The last instant's reading (N, 31), written by the loop."""
+    sig_now: np.ndarray
+    """The signals held until the step's last instant (N, 6) [jet force, flow, pose]."""
+
+
 LoopSensors = tuple[SensorArgs, int]
 """SensorArgs and the line's newest slot before the step."""
-NO_SENSORS: LoopSensors = ((np.zeros((0, 0, N_MEAS)), np.zeros((0, N_MEAS)),
-                            np.zeros((0, N_MEAS)), np.zeros((0, 0, N_MEAS)),
-                            np.zeros(0, dtype=np.intp), np.zeros(0), np.zeros((0, N_MEAS)),
-                            np.zeros((0, N_MEAS - N_LINEAR - N_WHEELS))), 0)
+NO_SENSORS: LoopSensors = (SensorArgs(np.zeros((0, 0, N_MEAS)), np.zeros((0, N_MEAS)),
+                                      np.zeros((0, N_MEAS)), np.zeros((0, 0, N_MEAS)),
+                                      np.zeros(0, dtype=np.intp), np.zeros(0),
+                                      np.zeros((0, N_MEAS)),
+                                      np.zeros((0, N_MEAS - N_LINEAR - N_WHEELS))), 0)
 """Exact sensors: empty arrays of the same types (one compiled loop for both)."""
 
 
@@ -107,9 +127,9 @@ class SensorChain:
         """The arrays a compiled loop of n plant instants reads and writes (:data:`SensorArgs`;
         :meth:`take`), the signals ``sig_now`` (N, 6) held until the step's last instant."""
         noise, head = self.take(n)
-        args = (noise, self.bias, self.noise_std, self.line, self.delay,
-                _NO_QUANTIZATION if self._q is None else self._q, np.empty((self.n, N_MEAS)),
-                np.ascontiguousarray(sig_now, dtype=float))
+        args = SensorArgs(noise, self.bias, self.noise_std, self.line, self.delay,
+                          _NO_QUANTIZATION if self._q is None else self._q,
+                          np.empty((self.n, N_MEAS)), np.ascontiguousarray(sig_now, dtype=float))
         return args, head
 
     def read(self, true_rows: np.ndarray) -> np.ndarray:

@@ -127,7 +127,7 @@ def loop_step(sim: TruckSim, residual: np.ndarray, ext: np.ndarray) -> np.ndarra
         base = sim.controller.run_linear_loop(w_plant, sim._loop_rows, meas, x, residual, w,
                                               road, sim.n_sub, sim.lim, tail, out, reach, fed)
     if sensing is not None:
-        sim.seen = sensing[0][6]  # the last instant's reading
+        sim.seen = sensing[0].seen  # the last instant's reading
     # a controller's forces (without one the base force is the zero row): NaN and ±inf make
     # the sum of squares non-finite: the last call's forces, or an earlier call's that were
     # not finite or beyond the bound (the loop keeps those)
