@@ -40,7 +40,13 @@ from truck_env.core.plant_loop import (
     load,
     run_split,
 )
-from truck_env.core.sensor_chain import NO_SENSORS, LoopSensors, SensorArgs, sense_block
+from truck_env.core.sensor_chain import (
+    NO_SENSORS,
+    LoopSensors,
+    SensorArgs,
+    sense_block,
+    sense_last,
+)
 from truck_env.physics.params import N_WHEELS
 from truck_env.physics.plant import N_STATE
 from truck_env.physics.sensors import I_ATTITUDE, I_JET_FORCE, I_POSE, I_RATES, N_LINEAR, N_MEAS
@@ -212,7 +218,7 @@ def _law_blocks(i0: int, i1: int, width: int, law: int, c: np.ndarray, z: np.nda
     (``sens`` not empty) the law reads, at each plant instant, the reading of the sensor
     chain (:func:`truck_env.core.sensor_chain.sense_block`), as it does on the plant-rate
     path: the attitude, the forces and, for MADRC, the jet terms at the read pose."""
-    noise, bias, std, line, delay, q, seen, sig_now = sens
+    noise, bias, std, line, delay, q, _, sig_now = sens
     sensing = noise.shape[0] > 0
     s = x.shape[1]
     n_lin = N_LINEAR if sensing else 3  # sensors read the whole linear measurement
@@ -226,7 +232,6 @@ def _law_blocks(i0: int, i1: int, width: int, law: int, c: np.ndarray, z: np.nda
     # states (rows of x, updated by each plant step); with sensors their reading's
     u_true = inp[rows[3]:rows[3] + N_WHEELS]
     u = reading[N_LINEAR:N_LINEAR + N_WHEELS] if sensing else u_true
-    lagged = rows[3] != rows[0]  # applied forces in x (lag states), not the input u
 
     for j0 in range(i0, i1, width):
         nb = 1 if width == 1 else min(width, i1 - j0)  # a constant in the copy for width 1
@@ -273,13 +278,8 @@ def _law_blocks(i0: int, i1: int, width: int, law: int, c: np.ndarray, z: np.nda
                                 line, (head0 + j + 1) % line.shape[1], delay, q, reading)
                     _reading_to_law(nb, reading, yb, geo, db)
         finish(j0, nb, m, fin, rows, fb, inp, res, out, fed)
-        if sensing:  # the last instant: the output row; applied = the lag states or u
-            sense_block(j0, nb, res, s, res if lagged else inp, rows[3], tail,
-                        noise[n_sub - 1], bias, std, line, (head0 + n_sub) % line.shape[1],
-                        delay, q, reading)
-            for t in range(nb):
-                for a in range(N_MEAS):
-                    seen[j0 + t, a] = reading[a, t]
+        if sensing:  # the last instant, from the output row
+            sense_last(j0, nb, res, inp, s, rows, tail, sens, head0, reading)
         for t in range(nb):
             for a in range(N_Z):
                 z[j0 + t, a] = zb[a, t]

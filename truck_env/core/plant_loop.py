@@ -32,7 +32,7 @@ import numpy as np
 from ..physics.params import N_WHEELS
 from ..physics.plant import N_BODY
 from ..physics.sensors import I_ATTITUDE, N_LINEAR, N_MEAS
-from .sensor_chain import NO_SENSORS, LoopSensors, SensorArgs, sense_block
+from .sensor_chain import NO_SENSORS, LoopSensors, SensorArgs, sense_block, sense_last
 
 WIDTH = 64
 """Trucks per block (measured with MADRC, one thread, the law loop per control step: at
@@ -227,13 +227,12 @@ def _plant_blocks(i0: int, i1: int, width: int, x: np.ndarray, meas: np.ndarray,
     """:func:`_plant_range`'s loop over the blocks (inlined into it twice); with sensors
     (``sens`` not empty) each plant instant's reading into the chain, the last into its
     ``seen`` output (:func:`truck_env.core.sensor_chain.sense_block`)."""
-    noise, bias, std, line, delay, q, seen, sig_now = sens
+    noise, bias, std, line, delay, q, _, sig_now = sens
     sensing = noise.shape[0] > 0
     s = x.shape[1]
     inp, nxt, res, yb, rb, fb = block_arrays(wp, s, width, N_LINEAR if sensing else 3)
     adv, fin = block_maps(wp, rows, s, width, N_LINEAR if sensing else 3)
     reading = np.empty((N_MEAS, width))
-    lagged = rows[3] != rows[0]  # applied forces in x (lag states), not the input u
     for j0 in range(i0, i1, width):
         nb = 1 if width == 1 else min(width, i1 - j0)  # a constant in the copy for width 1
         m = wp[j0] if wp.shape[0] > 1 else wp[0]
@@ -248,13 +247,8 @@ def _plant_blocks(i0: int, i1: int, width: int, x: np.ndarray, meas: np.ndarray,
                     sense_block(j0, nb, nxt, s, inp, rows[3], sig_now, noise[j], bias, std,
                                 line, (head0 + j + 1) % line.shape[1], delay, q, reading)
         finish(j0, nb, m, fin, rows, fb, inp, res, out, fed)
-        if sensing:  # the last instant: the output row; applied = the lag states or u
-            sense_block(j0, nb, res, s, res if lagged else inp, rows[3], tail,
-                        noise[n_sub - 1], bias, std, line, (head0 + n_sub) % line.shape[1],
-                        delay, q, reading)
-            for t in range(nb):
-                for a in range(N_MEAS):
-                    seen[j0 + t, a] = reading[a, t]
+        if sensing:  # the last instant, from the output row
+            sense_last(j0, nb, res, inp, s, rows, tail, sens, head0, reading)
 
 
 @numba.njit(cache=True, nogil=True)

@@ -197,3 +197,20 @@ def sense_block(i0: int, nb: int, src: np.ndarray, s: int, app: np.ndarray, a0: 
             line[i, head, k] = (sig[i, a] + bias[i, k]) + std[i, k] * noise[i, k]
         for a in range(N_MEAS):
             reading[a, t] = _delayed(line, i, head, delay, q, a)
+
+
+@numba.njit(cache=True)
+def sense_last(i0: int, nb: int, res: np.ndarray, inp: np.ndarray, s: int,
+               rows: np.ndarray, tail: np.ndarray, sens: SensorArgs, head0: int,
+               reading: np.ndarray) -> None:
+    """:func:`sense_block` for the step's last plant instant of a compiled loop's block: the
+    true row from the output rows ``res`` (truck last), the applied forces the lag states in
+    them (``rows[3]`` a row of x) or, without lag, the input rows ``inp``' u; the reading
+    also into ``sens.seen`` (the env's last reading)."""
+    n = sens.noise.shape[0]
+    app = res if rows[3] != rows[0] else inp
+    sense_block(i0, nb, res, s, app, rows[3], tail, sens.noise[n - 1], sens.bias, sens.std,
+                sens.line, (head0 + n) % sens.line.shape[1], sens.delay, sens.q, reading)
+    for t in range(nb):
+        for a in range(N_MEAS):
+            sens.seen[i0 + t, a] = reading[a, t]
