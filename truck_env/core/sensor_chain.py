@@ -2,10 +2,11 @@
 
 :class:`SensorChain` turns the true measurement rows (N, 31) of each plant instant into the
 measured ones (:mod:`truck_env.physics.sensor_errors`): per truck a bias drawn at reset, noise from
-the truck's episode generator, a delay line, quantisation. It is called exactly once per plant
-instant; the core hands that one reading to the base controller and, at the end of a control
-step, to the observation (which is therefore the reading the controller gets first in the next
-control step).
+the truck's episode generator, a delay line, quantisation. Each plant instant is read exactly
+once: by :meth:`SensorChain.read` on the plant-rate path, or inside a compiled loop
+(:meth:`SensorChain.take` hands it the noise, :func:`sense_block` reads); the core hands that
+one reading to the base controller and, at the end of a control step, to the observation
+(which is therefore the reading the controller gets first in the next control step).
 
 Determinism: each truck's draws come from its own generator in a fixed order (bias, then the
 noise of its plant instants in time order), in blocks whose boundaries do not change the
@@ -27,6 +28,8 @@ NOISE_BUDGET_FLOATS = 8_000_000
 """Noise samples kept ahead for all trucks together (64 MB of float64)."""
 _NO_QUANTIZATION = np.zeros(0)
 """``_read``'s resolutions without quantisation (numba takes no None)."""
+
+
 class SensorArgs(NamedTuple):
     """A compiled loop's sensor arrays (:meth:`SensorChain.loop_args`; numba takes the
     named tuple as it is)."""
@@ -100,6 +103,7 @@ class SensorChain:
         return self._round(reading)
 
     def _refill(self) -> None:
+        """The next block of every truck's noise, from its own generator."""
         for i, rng in enumerate(self.rngs):
             if rng is not None:
                 self.noise[:, i] = rng.standard_normal((self.block, N_MEAS))
@@ -124,7 +128,7 @@ class SensorChain:
         return (parts[0] if len(parts) == 1 else np.concatenate(parts)), head
 
     def loop_args(self, n: int, sig_now: np.ndarray) -> LoopSensors:
-        """The arrays a compiled loop of n plant instants reads and writes (:data:`SensorArgs`;
+        """The arrays a compiled loop of n plant instants reads and writes (:class:`SensorArgs`;
         :meth:`take`), the signals ``sig_now`` (N, 6) held until the step's last instant."""
         noise, head = self.take(n)
         args = SensorArgs(noise, self.bias, self.noise_std, self.line, self.delay,
