@@ -30,6 +30,7 @@ import numpy as np
 
 from truck_env.core.checks import MAX_FORCE_SQ
 from truck_env.core.plant_loop import (
+    N_ATTITUDE,
     advance,
     advance_map,
     block_arrays,
@@ -221,7 +222,7 @@ def _law_blocks(i0: int, i1: int, width: int, law: int, c: np.ndarray, z: np.nda
     noise, bias, std, line, delay, q, _, sig_now = sens
     sensing = noise.shape[0] > 0
     s = x.shape[1]
-    n_lin = N_LINEAR if sensing else 3  # sensors read the whole linear measurement
+    n_lin = N_LINEAR if sensing else N_ATTITUDE  # sensors read the whole linear measurement
     inp, nxt, res, yb, rb, fb = block_arrays(wp, s, width, n_lin)
     adv, fin = block_maps(wp, rows, s, width, n_lin)
     zb, db, vb = np.empty((N_Z, width)), np.empty((N_HELD, width)), np.empty((3, width))

@@ -47,6 +47,9 @@ PARALLEL_FROM = 512
 """Trucks from which the loops run in parts over threads (:func:`run_split`; a thread's start
 and join cost 0.11–0.12 ms here, a control step of 512 trucks with MADRC ~1–2 ms)."""
 _ATT = I_ATTITUDE.start
+N_ATTITUDE = I_ATTITUDE.stop - I_ATTITUDE.start
+"""Linear-measurement columns a plant step advances for a law with exact sensors: the
+attitude, which leads the linear measurement (tests/test_loop_kernels.py)."""
 
 
 def block_width(n: int, n_maps: int) -> int:
@@ -177,7 +180,7 @@ def finish(i0: int, nb: int, m: np.ndarray, fin: np.ndarray, rows: np.ndarray,
 
 
 @numba.njit(cache=True)
-def block_arrays(wp: np.ndarray, s: int, width: int, n_lin: int = 3
+def block_arrays(wp: np.ndarray, s: int, width: int, n_lin: int = N_ATTITUDE
                  ) -> tuple[np.ndarray, ...]:
     """A block's arrays for ``width`` trucks, C-contiguous (a block of one truck's ravel()
     is then a view): the map's input, x⁺ with the first ``n_lin`` columns of the linear
@@ -204,7 +207,7 @@ def advance_map(m: np.ndarray, rows: np.ndarray, s: int, adv: np.ndarray) -> Non
 
 
 @numba.njit(cache=True)
-def block_maps(wp: np.ndarray, rows: np.ndarray, s: int, width: int, n_lin: int = 3
+def block_maps(wp: np.ndarray, rows: np.ndarray, s: int, width: int, n_lin: int = N_ATTITUDE
                ) -> tuple[np.ndarray, np.ndarray]:
     """The maps of the first truck for BLAS: :func:`advance_map` (with a map per truck the
     loops redo it per truck) and, for blocks wider than one truck (one shared map), the
@@ -230,8 +233,9 @@ def _plant_blocks(i0: int, i1: int, width: int, x: np.ndarray, meas: np.ndarray,
     noise, bias, std, line, delay, q, _, sig_now = sens
     sensing = noise.shape[0] > 0
     s = x.shape[1]
-    inp, nxt, res, yb, rb, fb = block_arrays(wp, s, width, N_LINEAR if sensing else 3)
-    adv, fin = block_maps(wp, rows, s, width, N_LINEAR if sensing else 3)
+    n_lin = N_LINEAR if sensing else N_ATTITUDE  # sensors read the whole linear measurement
+    inp, nxt, res, yb, rb, fb = block_arrays(wp, s, width, n_lin)
+    adv, fin = block_maps(wp, rows, s, width, n_lin)
     reading = np.empty((N_MEAS, width))
     for j0 in range(i0, i1, width):
         nb = 1 if width == 1 else min(width, i1 - j0)  # a constant in the copy for width 1

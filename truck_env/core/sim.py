@@ -59,10 +59,7 @@ from .checks import non_finite_state
 from .fused import N_SIG, ROAD_SAMPLINGS, Layout, OutputSpec, PlantMaps, term_aggregator
 from .lean import LEAN_MIN_ENVS, LeanCompleter, narrow_maps
 from .observation import ObservationConfig
-from .refill import (
-    JetPlan,
-    RoadBank,
-)
+from .refill import JetPlan, RoadBank
 from .reward import REWARD_TERMS, RewardWeights
 from .sensor_chain import SensorChain
 from .sim_fill import fill_many, preview, signals
