@@ -29,6 +29,7 @@ import numba
 import numpy as np
 
 from truck_env.core.checks import MAX_FORCE_SQ
+from truck_env.core.parts import run_split
 from truck_env.core.plant_loop import (
     N_ATTITUDE,
     advance,
@@ -39,7 +40,6 @@ from truck_env.core.plant_loop import (
     drive,
     finish,
     load,
-    run_split,
 )
 from truck_env.core.sensor_chain import (
     NO_SENSORS,

@@ -14,7 +14,7 @@ from baselines.base import PassiveController
 from truck_env.controllers import register_controller
 from truck_env.core.fused import Layout
 from truck_env.core.lean import LEAN_MIN_ENVS
-from truck_env.core.plant_loop import PARALLEL_FROM
+from truck_env.core.parts import PARALLEL_FROM
 from truck_env.physics.plant import N_STATE
 from truck_env.physics.sensors import I_ATTITUDE
 

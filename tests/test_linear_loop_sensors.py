@@ -13,7 +13,7 @@ from test_linear_loop import _plain, _rel
 
 import truck_env  # noqa: F401  (registers the env)
 from truck_env.core.lean import LEAN_MIN_ENVS
-from truck_env.core.plant_loop import PARALLEL_FROM
+from truck_env.core.parts import PARALLEL_FROM
 
 DRAWN = {"sensor_delay_steps": (0, 5), "sensor_noise_scale": (0.0, 3.0),
          "actuator_lag_s": (0.0, 0.03)}

@@ -25,14 +25,13 @@ from baselines.loop_kernel import (
     lqr_constants,
 )
 from truck_env.core.fused import N_SIG
+from truck_env.core.parts import PARALLEL_FROM, run_split
 from truck_env.core.plant_loop import (
     BLOCKS_FROM,
-    PARALLEL_FROM,
     WIDTH,
     _plant_range,
     block_width,
     linear_road,
-    run_split,
 )
 from truck_env.core.sensor_chain import NO_SENSORS
 from truck_env.physics.params import N_WHEELS

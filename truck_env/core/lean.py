@@ -21,7 +21,7 @@ from ..physics.params import N_WHEELS
 from ..physics.plant import N_BODY
 from ..physics.sensors import I_ROLL, I_STROKE, N_LINEAR
 from .fused import Layout, OutputSpec
-from .plant_loop import run_split
+from .parts import run_split
 
 _STROKE0 = I_STROKE.start
 
@@ -90,7 +90,7 @@ def _complete(i0: int, i1: int, lean: np.ndarray, applied: np.ndarray, sig: np.n
               kt: np.ndarray, feat_scale: np.ndarray, consts: np.ndarray, cols: np.ndarray,
               out: np.ndarray) -> None:
     """LeanCompleter.complete for trucks i0 … i1−1 (in parts over threads from
-    plant_loop.PARALLEL_FROM trucks on): ``cols`` = [width, meas, tyre, road_last,
+    parts.PARALLEL_FROM trucks on): ``cols`` = [width, meas, tyre, road_last,
     base, feat, margin] column starts in ``out``, ``consts`` = [stop [m], max roll [rad],
     min tyre force [N], max load transfer ratio]; ``base`` (0, 6) for zero, ``static_tyre``
     (1, 6) shared or (N, 6)."""

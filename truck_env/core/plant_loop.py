@@ -23,15 +23,13 @@ the sensors at every plant instant (:func:`truck_env.core.sensor_chain.sense_blo
 
 from __future__ import annotations
 
-import threading
-from collections.abc import Callable
-
 import numba
 import numpy as np
 
 from ..physics.params import N_WHEELS
 from ..physics.plant import N_BODY
 from ..physics.sensors import I_ATTITUDE, N_LINEAR, N_MEAS
+from .parts import run_split
 from .sensor_chain import NO_SENSORS, LoopSensors, SensorArgs, sense_block, sense_last
 
 WIDTH = 64
@@ -43,9 +41,6 @@ BLOCKS_FROM = 4
 """Trucks sharing one map from which they run in blocks of min(WIDTH, N) (measured with
 MADRC, one thread, the law loop per control step: at 4 trucks 0.03 ms in blocks of one, 0.02
 in one block of 4; at 8 0.06 against 0.03; at 16 0.14 against 0.04)."""
-PARALLEL_FROM = 512
-"""Trucks from which the loops run in parts over threads (:func:`run_split`; a thread's start
-and join cost 0.11–0.12 ms here, a control step of 512 trucks with MADRC ~1–2 ms)."""
 _ATT = I_ATTITUDE.start
 N_ATTITUDE = I_ATTITUDE.stop - I_ATTITUDE.start
 """Linear-measurement columns a plant step advances for a law with exact sensors: the
@@ -269,39 +264,6 @@ def _plant_range(i0: int, i1: int, width: int, x: np.ndarray, meas: np.ndarray,
     else:
         _plant_blocks(i0, i1, width, x, meas, r, w, road, wp, rows, n_sub, lim, act0, tail,
                       out, reach, fed, sens, head0)
-
-
-def run_split(kernel: Callable[..., None], n: int, *args: object, block: int = 1) -> None:
-    """``kernel(i0, i1, *args)`` for trucks 0 … n−1: in this thread below PARALLEL_FROM
-    trucks, else in contiguous parts of whole ``block``s of trucks (the loops' block width,
-    so that the threads run the very blocks one thread would: the same bits) over
-    ``numba.get_num_threads()`` threads (``NUMBA_NUM_THREADS`` sets it), the kernel compiled
-    with ``nogil``. The parts write disjoint rows; a part's exception is raised here. Python
-    threads rather than a numba ``prange``: its compile doubled the first step's (11 s more
-    at N = 1024) and its ``workqueue`` layer is not safe to call from several threads."""
-    k = numba.get_num_threads() if n >= PARALLEL_FROM else 1
-    if k <= 1:
-        kernel(0, n, *args)
-        return
-    per_part = (n + k - 1) // k
-    size = (per_part + block - 1) // block * block  # whole blocks
-    parts = [(i, min(n, i + size)) for i in range(0, n, size)]
-    errors: list[BaseException] = []
-
-    def part(i0: int, i1: int) -> None:
-        try:
-            kernel(i0, i1, *args)
-        except BaseException as exc:  # re-raised in the caller's thread
-            errors.append(exc)
-
-    threads = [threading.Thread(target=part, args=p) for p in parts[1:]]
-    for t in threads:
-        t.start()
-    part(*parts[0])
-    for t in threads:
-        t.join()
-    if errors:
-        raise errors[0]
 
 
 def run_plant(x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,

@@ -25,7 +25,7 @@ from ..physics.params import N_WHEELS, VehicleParams
 from ..physics.plant import N_JET
 from ..physics.roads import FlatRoad, wheel_distances_m, wheel_road_heights_m
 from ..physics.spray import BoomPose, jet_lever_arms, jet_reaction_force_n
-from .plant_loop import run_split
+from .parts import run_split
 
 BLOCK_SAMPLES = 65_536
 """Road samples interpolated per block (~0.5 MB per temporary: stays in cache)."""
@@ -134,7 +134,7 @@ def _interpolate(i0: int, i1: int, c: np.ndarray, pat: np.ndarray, base: np.ndar
     ``base[i, q]``), with the operations of :meth:`RoadBank.heights` (``h0·(1 − f) + f·h1``).
     A truck's steps one after another, so its few grid cells stay in cache (all trucks'
     grids, ~150 MB at N = 4096, do not): 5x numpy's blocked passes over temporaries
-    (measured); trucks in parts over threads from plant_loop.PARALLEL_FROM on."""
+    (measured); trucks in parts over threads from parts.PARALLEL_FROM on."""
     m = c.shape[0]
     nq = pat.shape[1]
     for i in range(i0, i1):

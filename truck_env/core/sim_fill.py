@@ -13,7 +13,7 @@ import numpy as np
 
 from ..physics.params import N_WHEELS
 from ..physics.plant import N_JET
-from .plant_loop import run_split
+from .parts import run_split
 from .refill import JetPlan, jet_signals, preview_heights, road_heights, scatter_signals
 
 if TYPE_CHECKING:

@@ -1,0 +1,98 @@
+"""Trucks in parts over threads: :func:`run_split` and the helper threads it keeps.
+
+The compiled kernels (numba, ``nogil``) take a range of trucks ``i0 … i1−1``; from
+:data:`PARALLEL_FROM` trucks on :func:`run_split` runs contiguous parts of them side by side,
+one in the calling thread and the others in helper threads. Python threads rather than a
+numba ``prange``: its compile doubled the first step's (11 s more at N = 1024) and its
+``workqueue`` layer is not safe to call from several threads (docs/kernel.md).
+
+The helper threads are started on a process's first split and then wait for parts: starting
+and joining a thread costs ~0.1 ms here, handing a part to a waiting one ~15 µs, and a vector
+env at N = 4096 splits twice per control step. They are daemon threads (nothing to shut
+down at exit), kept per process (a forked child starts its own), and hold no data between
+parts: the results do not depend on them.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import queue
+import threading
+from collections.abc import Callable
+from typing import Any
+
+import numba
+
+PARALLEL_FROM = 512
+"""Trucks from which the loops run in parts over threads (a control step of 512 trucks with
+MADRC takes ~1–2 ms, a split's hand-over ~15 µs per helper)."""
+
+
+class _Helpers:
+    """Helper threads of one process, each with its own inbox of parts."""
+
+    def __init__(self) -> None:
+        self._grow = threading.Lock()
+        self._inboxes: list[queue.SimpleQueue[Any]] = []
+
+    def inboxes(self, k: int) -> list[queue.SimpleQueue[Any]]:
+        """The first k inboxes, starting helper threads as needed."""
+        with self._grow:
+            while len(self._inboxes) < k:
+                inbox: queue.SimpleQueue[Any] = queue.SimpleQueue()
+                threading.Thread(target=_serve, args=(inbox,), daemon=True,
+                                 name=f"truck_env-part-{len(self._inboxes) + 1}").start()
+                self._inboxes.append(inbox)
+            return self._inboxes[:k]
+
+
+def _serve(inbox: queue.SimpleQueue[Any]) -> None:
+    """A helper thread: run each part from ``inbox`` and report to the part's own queue
+    (None, or the exception it raised); callers in several threads simply queue up."""
+    while True:
+        kernel, i0, i1, args, done = inbox.get()
+        try:
+            kernel(i0, i1, *args)
+        except BaseException as exc:  # re-raised in the caller's thread
+            done.put(exc)
+        else:
+            done.put(None)
+
+
+@functools.cache
+def _helpers(pid: int) -> _Helpers:
+    """This process's helpers (keyed by pid: a forked child has none of its parent's
+    threads)."""
+    return _Helpers()
+
+
+def run_split(kernel: Callable[..., None], n: int, *args: object, block: int = 1) -> None:
+    """``kernel(i0, i1, *args)`` for trucks 0 … n−1: in this thread below PARALLEL_FROM
+    trucks, else in contiguous parts of whole ``block``s of trucks (the loops' block width,
+    so that the threads run the very blocks one thread would: the same bits) over
+    ``numba.get_num_threads()`` threads (``NUMBA_NUM_THREADS`` sets it), the kernel compiled
+    with ``nogil``. The parts write disjoint rows; a part's exception is raised here, after
+    every part has ended."""
+    k = numba.get_num_threads() if n >= PARALLEL_FROM else 1
+    if k <= 1:
+        kernel(0, n, *args)
+        return
+    per_part = (n + k - 1) // k
+    size = (per_part + block - 1) // block * block  # whole blocks
+    parts = [(i, min(n, i + size)) for i in range(0, n, size)]
+    done: queue.SimpleQueue[BaseException | None] = queue.SimpleQueue()
+    for inbox, (i0, i1) in zip(_helpers(os.getpid()).inboxes(len(parts) - 1), parts[1:],
+                               strict=True):
+        inbox.put((kernel, i0, i1, args, done))
+    errors: list[BaseException] = []
+    try:
+        kernel(*parts[0], *args)
+    except BaseException as exc:
+        errors.append(exc)
+    for _ in parts[1:]:  # wait for every part: none may still write when this returns
+        exc = done.get()
+        if exc is not None:
+            errors.append(exc)
+    if errors:
+        raise errors[0]
