@@ -96,7 +96,14 @@ def test_seed_list_and_spaces_and_info_masks() -> None:
     _, _, _, _, info = venv.step(np.zeros((3, 6)))
     assert info["_heave_m"].all() and info["heave_m"].shape == (3,)
     assert info["stroke_m"].shape == (3, 6)
-    assert info["stroke_m"].base is None and info["heave_m"].base is None  # fresh copies
+    sim = venv.unwrapped.sim
+    for key in ("stroke_m", "heave_m", "tyre_force_n", "base_force_n"):  # fresh memory
+        assert not np.shares_memory(info[key], sim.out)
+    assert not np.shares_memory(info["reward_terms"]["heave"], sim.terms)
+    out0 = sim.out.copy()
+    info["stroke_m"][:] = 1.0
+    info["reward_terms"]["heave"][:] = 1.0
+    np.testing.assert_array_equal(sim.out, out0)  # writing into info changes nothing
     assert set(info["reward_terms"]) >= {"heave", "_heave"}
 
 
