@@ -44,7 +44,7 @@ from ..physics.plant import (
     zoh,
 )
 from ..physics.sensors import I_ROLL, I_STROKE, N_LINEAR, N_MEAS, SensorModel
-from .reward import REWARD_TERMS, RewardWeights
+from .reward import RewardWeights
 from .spec import scaled_params
 from .termination import TerminationLimits
 
@@ -195,16 +195,6 @@ class OutputSpec:
     def stop_limit_m(self) -> float:
         return self.stroke_limit_m if self.limits.stroke_limit_m is None else \
             self.limits.stroke_limit_m
-
-
-def term_aggregator(weights: RewardWeights) -> np.ndarray:
-    """(N_FEAT, 6): squared features -> [5 reward terms | reward]."""
-    agg = np.zeros((N_FEAT, len(REWARD_TERMS) + 1))
-    agg[0, 0] = agg[1, 1] = agg[2, 2] = 1.0
-    agg[3:3 + N_WHEELS, 3] = 1.0 / N_WHEELS
-    agg[3 + N_WHEELS:, 4] = 1.0 / N_WHEELS
-    agg[:, 5] = -agg[:, :5] @ weights.weights
-    return agg
 
 
 ROAD_SAMPLINGS = ("plant", "control_linear")

@@ -1,13 +1,16 @@
-"""Compiled pieces of the single env's step (:mod:`truck_env.core.sim_one`).
+"""Compiled pieces of a step, one output row at a time (numba).
 
-At N = 1 a numpy call costs ~1 µs, more than its arithmetic: the fold's product of one row
-with its precomputed exogenous part, the reward terms with the limit check, and the
-observation's scaled reading run as one compiled call each (numba). They evaluate the same
-expressions as the batched path (:meth:`truck_env.core.sim.TruckSim.step`), the sums in
-another order (~1e-16 relative).
+At N = 1 a numpy call costs ~1 µs, more than its arithmetic: the single env's step
+(:mod:`truck_env.core.sim_one`) runs the fold's product of one row with its precomputed
+exogenous part, the reward terms with the limit check, and the observation's scaled reading
+as one compiled call each. The batched step (:meth:`truck_env.core.sim.TruckSim.step`) runs
+the last two over its rows in one pass (:func:`finish_rows`): numpy's strided passes over the
+columns cost ~0.35 ms at N = 4096, the pass ~0.05 ms. Both paths so give the same bits.
 """
 
 from __future__ import annotations
+
+import math
 
 import numba
 import numpy as np
@@ -42,7 +45,8 @@ def row_terms(row: np.ndarray, f0: int, neg_w: np.ndarray, m0: int,
     """The reward's terms of one output row into ``terms`` (6,) [heave, pitch, roll, effort,
     stroke | reward] (:mod:`truck_env.core.reward`: the squares of the 15 features, fused.N_FEAT,
     from column f0, the means over the struts, the reward = Σ ``neg_w`` · term); returns
-    the largest limit margin, columns m0 to the row's end (< 0 while every limit holds)."""
+    the largest limit margin, columns m0 to the row's end (< 0 while every limit holds; NaN
+    if one is NaN)."""
     h, p, r = row[f0], row[f0 + 1], row[f0 + 2]
     effort, stroke = 0.0, 0.0
     for i in range(N_WHEELS):
@@ -58,7 +62,10 @@ def row_terms(row: np.ndarray, f0: int, neg_w: np.ndarray, m0: int,
     terms[n_terms] = reward
     top = -np.inf
     for c in range(m0, row.shape[0]):
-        top = max(top, row[c])
+        v = row[c]
+        if v != v:  # NaN: a non-finite state (the caller raises)
+            return v
+        top = max(top, v)
     return top
 
 
@@ -75,3 +82,20 @@ def scaled_obs(row: np.ndarray, m0: int, meas_scale: np.ndarray, obs: np.ndarray
     if obs.shape[0] > n:
         for a in range(N_WHEELS):
             obs[n + a] = row[b0 + a] / lim
+
+
+@numba.njit(cache=True, nogil=True)
+def finish_rows(i0: int, i1: int, out: np.ndarray, f0: int, neg_w: np.ndarray, m0: int,
+                terms: np.ndarray, top: np.ndarray, meas0: int, meas_scale: np.ndarray,
+                obs: np.ndarray, b0: int, lim: float) -> None:
+    """The batched step's tail for trucks i0 … i1−1 (``truck_env.core.parts.run_split``):
+    :func:`row_terms` of each output row into ``terms`` (N, 6) and its largest margin into
+    ``top`` (N,), NaN where the reward is not finite; :func:`scaled_obs` of the row into
+    ``obs`` (N, ·) unless ``obs`` has no columns (the reading comes from the sensors)."""
+    n_terms = terms.shape[1]
+    for i in range(i0, i1):
+        row = out[i]
+        t = row_terms(row, f0, neg_w, m0, terms[i])
+        top[i] = t if math.isfinite(terms[i, n_terms - 1]) else np.nan
+        if obs.shape[1] > 0:
+            scaled_obs(row, meas0, meas_scale, obs[i], b0, lim)

@@ -20,7 +20,8 @@ no physics of its own:
   only and taken linear in time in between, folded exactly into the control map
   (``fused.linear_road_fold``; 2 samples per wheel and step instead of n, a smaller product);
   with a base controller the plant-rate samples are interpolated from the same two;
-* reward terms and termination codes from the fused outputs;
+* reward terms, limit margins and the scaled reading from the output rows in one compiled
+  pass (:func:`truck_env.core.one_row.finish_rows`), termination codes from the margins;
 * with a base controller, imperfect sensors or unilateral tyres, n plant-rate products per
   control step (:mod:`truck_env.core.sim_plant`), or the controller's own compiled loop over
   them (Contract 2's ``run_linear_loop``, or without a controller, with unilateral tyres or
@@ -50,22 +51,30 @@ import numpy as np
 
 from ..physics.actuator import ActuatorParams
 from ..physics.params import N_WHEELS, TruckParams
-from ..physics.plant import N_JET, N_STATE
+from ..physics.plant import N_JET
 from ..physics.sensor_errors import IDEAL, SensorErrors
 from ..physics.sensors import MEAS_SCALE, N_MEAS
 from ..physics.tyre_contact import check_tyre_contact
 from ..physics.validation import check_int
 from .checks import non_finite_state
-from .fused import N_SIG, ROAD_SAMPLINGS, Layout, OutputSpec, PlantMaps, term_aggregator
+from .fused import N_SIG, ROAD_SAMPLINGS, Layout, OutputSpec, PlantMaps
 from .lean import LEAN_MIN_ENVS, LeanCompleter, narrow_maps
 from .observation import ObservationConfig
+from .one_row import finish_rows
+from .parts import run_split
 from .refill import JetPlan, RoadBank
 from .reward import REWARD_TERMS, RewardWeights
 from .sensor_chain import SensorChain
 from .sim_fill import fill_many, preview, signals
 from .sim_info import info_batch, info_row
 from .sim_one import OneTruck
-from .sim_plant import loop_reads_sensors, loop_rows, loops_its_own_law, substeps
+from .sim_plant import (
+    control_product,
+    loop_reads_sensors,
+    loop_rows,
+    loops_its_own_law,
+    substeps,
+)
 from .sim_reset import reset_trucks
 from .spec import EpisodeSpec
 from .steps import (
@@ -120,7 +129,7 @@ class TruckSim:
                                               Layout(s, 1, True), Layout(s, 1))
         self.k_chunk = chunk_steps_for(chunk_steps, self.n, self._floats_per_step(
             single and self.n == 1, controller is not None, obs_config.n_preview))
-        self.agg = term_aggregator(reward)
+        self._neg_w = -reward.weights  # reward = Σ neg_w · term (one_row.row_terms)
         # unilateral tyres: a wheel may leave the road, so a lifted wheel ends nothing
         self.unilateral = check_tyre_contact(tyre_contact) == "unilateral"
         self._kt = np.asarray(params.vehicle.tyre_stiffness_n_per_m, dtype=float)
@@ -161,6 +170,7 @@ class TruckSim:
         self.p = 0  # slot of the step about to run, shared by all trucks
         self.out = np.zeros((n, self.lay_c.n_out))
         self.terms = np.zeros((n, len(REWARD_TERMS) + 1))
+        self._top = np.zeros(n)  # each row's largest limit margin (finish_rows)
         self.code = np.zeros(n, dtype=np.int64)
         self.n_clipped = np.zeros(n, dtype=np.int64)
         self.t = 0  # control steps since construction (shared clock)
@@ -206,7 +216,7 @@ class TruckSim:
             n += lay.n_out + N_MEAS if not controlled else self.n_sub * lay.n_out
         return n
 
-    _VIEWS = ("_obs_meas", "_obs_base", "_obs_prev", "_obs_scaled")  # _scaled: one_row's
+    _VIEWS = ("_obs_meas", "_obs_base", "_obs_prev", "_obs_scaled", "_obs_rows")
 
     def _make_views(self) -> None:
         """Views of the observation buffer the hot path writes into (rebuilt after pickling,
@@ -215,7 +225,10 @@ class TruckSim:
         self._obs_base = (self.obs[:, N_MEAS:N_MEAS + N_WHEELS]
                           if self.obs_config.include_base_force else None)
         self._obs_prev = self.obs[:, self._col_prev:] if self.obs_config.n_preview else None
-        self._obs_scaled = self.obs[0, :N_MEAS + N_WHEELS * (self._obs_base is not None)]
+        scaled = self.obs[:, :N_MEAS + N_WHEELS * (self._obs_base is not None)]
+        self._obs_scaled = scaled[0]
+        # the batched step's scaled reading and base force (none: the sensors' reading)
+        self._obs_rows = scaled if self.sensors is None else self.obs[:, :0]
 
     def __getstate__(self) -> dict[str, Any]:
         return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
@@ -288,19 +301,16 @@ class TruckSim:
         self._any_clipped = clipped
         ext = self.ext_buf[p]
         if self.controller is None and self.sensors is None and not self.unilateral:
-            inp = np.concatenate((self.out[:, :self.s], a,
-                                  ext[:, :self._col_now] if self.lean else ext), axis=1)
-            out = inp @ self._w_ctrl if not self.per_truck else self._apply(inp, self._w_ctrl)
-            if self.lean:
-                applied = out[:, N_STATE:N_STATE + N_WHEELS] if self.lagged else a * self.lim
-                out = self.completer.complete(out, applied, ext[:, -1 - N_SIG:-1],
-                                              self._road_last(ext), None, self.static_tyre)
+            out = control_product(self, a, ext)
         else:
             out = substeps(self, a, ext)
         self.out = out
-        feat = out[:, self._sl_feat]
-        np.matmul(feat * feat, self.agg, out=self.terms)
-        if not out[:, self._sl_margin].max() < 0.0:  # a crossed limit, or NaN
+        # the reward terms, each row's largest margin and (exact sensors) the scaled reading
+        # and base force, in one pass over the rows
+        run_split(finish_rows, self.n, out, self._sl_feat.start, self._neg_w,
+                  self._sl_margin.start, self.terms, self._top, self._sl_meas.start,
+                  MEAS_SCALE, self._obs_rows, self._sl_base.start, self.lim)
+        if not self._top.max() < 0.0:  # a crossed limit, or NaN
             self._codes(out[:, self._sl_margin])
             self._any_code = True
         elif self._any_code:
@@ -308,29 +318,19 @@ class TruckSim:
             self._any_code = False
         self.t += 1
         self.p = p + 1
-        meas = out[:, self._sl_meas] if self.sensors is None else self.seen
-        np.divide(meas, MEAS_SCALE, out=self._obs_meas)
-        if self._obs_base is not None:
-            np.divide(out[:, self._sl_base], self.lim, out=self._obs_base)
+        if self.sensors is not None:
+            np.divide(self.seen, MEAS_SCALE, out=self._obs_meas)
+            if self._obs_base is not None:
+                np.divide(out[:, self._sl_base], self.lim, out=self._obs_base)
         if self.prev_buf is not None:
             np.divide(self.prev_buf[p], self.obs_config.preview_scale_m, out=self._obs_prev)
 
-    def _road_last(self, ext: np.ndarray) -> np.ndarray:
-        """(N, 6) road input of the control step's last plant step."""
-        if not self.road_linear:
-            return ext[:, self._sl_road_ext]
-        w = (self.n_sub - 1) / self.n_sub
-        return (1.0 - w) * ext[:, self._sl_road0_ext] + w * ext[:, self._sl_road_ext]
-
-    def _apply(self, inp: np.ndarray, w: np.ndarray) -> np.ndarray:
-        if w.ndim == 2:
-            return inp @ w
-        return np.matmul(inp[:, None, :], w)[:, 0, :]
-
     def _codes(self, margin: np.ndarray) -> None:
         """Termination codes from the limit margins (called only if some margin >= 0 or is
-        NaN: a non-finite state makes its margins non-finite, NonFiniteError)."""
-        finite = np.isfinite(margin).all(axis=1)
+        NaN: a non-finite state makes its margins or its reward non-finite,
+        NonFiniteError)."""
+        # (the single env checks its reward itself: its sim.terms are written at resets)
+        finite = np.isfinite(margin).all(axis=1) & np.isfinite(self.terms[:, -1])
         if not finite.all():
             raise non_finite_state(np.flatnonzero(~finite), f"at env step {self.t}")
         codes_from_margins(margin, self._enabled, self.code)

@@ -185,7 +185,7 @@ def step_one(sim: TruckSim, action: Any, n_clip: int) -> None:
     if not math.isfinite(t[-1]):  # a non-finite state reaches the reward's features
         raise non_finite_state(_ZERO, f"at env step {sim.t}")
     one.n_clip = n_clip
-    if top >= 0.0:
+    if not top < 0.0:  # a crossed limit, or a NaN margin (_codes raises)
         sim._codes(out2[:, one.sl_margin])
         sim._any_code = True
         one.code = int(sim.code[0])

@@ -7,8 +7,8 @@ saturated; with unilateral tyres each step's road input is the effective road of
 :mod:`truck_env.physics.tyre_contact`. A compiled loop takes the whole step where one applies
 (:func:`loop_step`: the controller's own, or without a controller, with unilateral tyres or
 imperfect sensors, the core's plant loop). Without a controller, sensor errors and unilateral
-tyres ``TruckSim.step`` takes one fused product instead; the single env has its own N = 1
-version (:mod:`truck_env.core.sim_one`).
+tyres the step is one fused product instead (:func:`control_product`); the single env has its
+own N = 1 version (:mod:`truck_env.core.sim_one`).
 """
 
 from __future__ import annotations
@@ -29,6 +29,33 @@ from .refill import preview_heights
 
 if TYPE_CHECKING:
     from .sim import TruckSim
+
+
+def control_product(sim: TruckSim, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
+    """Without a controller, sensor errors and unilateral tyres: the whole control step as
+    one product ``[x | a | ext] @ W`` with the control map (:mod:`truck_env.core.fused`), the
+    narrow one's row completed (lean)."""
+    inp = np.concatenate((sim.out[:, :sim.s], a, ext[:, :sim._col_now] if sim.lean else ext),
+                         axis=1)
+    out = apply_map(inp, sim._w_ctrl)
+    if sim.lean:
+        applied = out[:, N_STATE:N_STATE + N_WHEELS] if sim.lagged else a * sim.lim
+        if not sim.road_linear:  # the road input of the step's last plant step
+            road = ext[:, sim._sl_road_ext]
+        else:
+            wl = (sim.n_sub - 1) / sim.n_sub
+            road = (1.0 - wl) * ext[:, sim._sl_road0_ext] + wl * ext[:, sim._sl_road_ext]
+        out = sim.completer.complete(out, applied, ext[:, -1 - N_SIG:-1], road, None,
+                                     sim.static_tyre)
+    return out
+
+
+def apply_map(inp: np.ndarray, w: np.ndarray) -> np.ndarray:
+    """``inp`` (N, n_in) times a map shared by the trucks (n_in, n_out) or one per truck
+    (N, n_in, n_out)."""
+    if w.ndim == 2:
+        return inp @ w
+    return np.matmul(inp[:, None, :], w)[:, 0, :]
 
 
 def substeps(sim: TruckSim, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
@@ -78,7 +105,7 @@ def substeps(sim: TruckSim, a: np.ndarray, ext: np.ndarray) -> np.ndarray:
             inp = np.concatenate((out[:, :s], u, w, road), axis=1)
         else:
             inp = np.concatenate((out[:, :s], u, base, w, road, tail), axis=1)
-        out = sim._apply(inp, sim._w_plant)
+        out = apply_map(inp, sim._w_plant)
         if sim.lean:
             applied = out[:, N_STATE:N_STATE + N_WHEELS] if sim.lagged else u
             meas = np.concatenate((out[:, s:], applied, sig), axis=1)
