@@ -250,17 +250,30 @@ def jet_signals(specs: list[Any], arms: list[np.ndarray | None], idx: np.ndarray
         out[rows, :, 1] = np.asarray(flow(t_s[rows]), dtype=float)
     out[:, :, 1] *= plan.scale[:, None]
     out[:, :, 0] = jet_reaction_force_n(out[:, :, 1], boom.outlet_area_m2, density_kg_m3)
-    rows = plan.held_rows
-    if rows.size:
-        out[rows, :, 2:6] = plan.held_angles[:, None, :]
-        out[rows, :, 6:9] = plan.held_arms[:, None, :]
+    if plan.held_rows.size:
+        _held_pose(plan.held_rows, plan.held_angles, plan.held_arms, out)
     for sched, rows_p in plan.pose_groups.items():
         pose = sched(t_s[rows_p])
         for j, angle in enumerate((pose.luffing_rad, pose.rotation_rad,
                                    pose.jet_elevation_rad, pose.jet_azimuth_rad)):
             out[rows_p, :, 2 + j] = angle
         p = out[rows_p, :, 2:6]
-        out[rows_p, :, 6:9] = jet_lever_arms(boom, BoomPose(p[..., 0], p[..., 1], p[..., 2],
-                                                            p[..., 3]))
-    out[:, :, 6:9] *= out[:, :, 0:1]
+        arms = jet_lever_arms(boom, BoomPose(p[..., 0], p[..., 1], p[..., 2], p[..., 3]))
+        out[rows_p, :, 6:9] = arms * out[rows_p, :, 0:1]
     return out
+
+
+@numba.njit(cache=True)
+def _held_pose(rows: np.ndarray, angles: np.ndarray, arms: np.ndarray, out: np.ndarray
+               ) -> None:
+    """Rows ``rows`` of :func:`jet_signals`' ``out`` with a held pose: its angles (R, 4)
+    [rad] at every time and the lever arms (R, 3) [m] times that time's jet force. One pass
+    (numpy's broadcasts into the 3- and 4-wide slices cost ~9 ms at N = 4096, measured)."""
+    for r in range(rows.shape[0]):
+        i = rows[r]
+        for k in range(out.shape[1]):
+            for a in range(4):
+                out[i, k, 2 + a] = angles[r, a]
+            f = out[i, k, 0]
+            for a in range(3):
+                out[i, k, 6 + a] = arms[r, a] * f
