@@ -40,6 +40,7 @@ from truck_env.core.plant_loop import (
     drive,
     finish,
     load,
+    parallel_from,
 )
 from truck_env.core.sensor_chain import (
     NO_SENSORS,
@@ -365,4 +366,5 @@ def run_law_loop(law: int, c: np.ndarray, z: np.ndarray, start: np.ndarray, d: n
         raise ValueError("run_law_loop: only the ADRC law reads sensors in the loop")
     width = block_width(n, wp.shape[0])
     run_split(_law_range, n, width, law, c, z, start, d, x, meas, r, w, road, wp, rows, n_sub,
-              lim, act0, tail, base_out, out, reach, fed, sens, head0, geo, block=width)
+              lim, act0, tail, base_out, out, reach, fed, sens, head0, geo, block=width,
+              parallel_from=parallel_from(wp))

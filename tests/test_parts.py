@@ -13,7 +13,8 @@ import pytest
 
 import truck_env  # noqa: F401  (registers the env)
 from truck_env.core.one_row import finish_rows, row_terms
-from truck_env.core.parts import PARALLEL_FROM, run_split
+from truck_env.core.parts import PARALLEL_FROM, PARALLEL_FROM_PER_TRUCK, run_split
+from truck_env.core.plant_loop import parallel_from
 from truck_env.physics.params import N_WHEELS
 from truck_env.physics.sensors import MEAS_SCALE
 
@@ -144,3 +145,26 @@ def test_batched_rewards_equal_the_single_envs_bits(n_envs: int) -> None:
             row_terms(sim.out[i], sim._sl_feat.start, sim._neg_w, sim._sl_margin.start, one)
             assert one[-1] == reward[i]
             assert one[0] == info["reward_terms"]["heave"][i]
+
+
+@pytest.mark.skipif(numba.get_num_threads() < 2, reason="needs two numba threads")
+def test_trucks_with_a_map_each_split_from_their_threshold_with_the_bits_of_one_thread(
+        ) -> None:
+    """Domain randomisation (a plant map per truck) splits from PARALLEL_FROM_PER_TRUCK
+    trucks on; the parts hold whole trucks, so one thread gives the same bits."""
+    n = PARALLEL_FROM_PER_TRUCK + 3
+    assert parallel_from(np.zeros((n, 2, 2))) == PARALLEL_FROM_PER_TRUCK < PARALLEL_FROM
+    venv = gym.make_vec("FireTruckAttitude-v0", num_envs=n,
+                        vectorization_mode="vector_entry_point", base_controller="madrc",
+                        randomization={})
+    actions = np.random.default_rng(1).uniform(-1, 1, (6, n, 6))
+    runs = []
+    threads = numba.get_num_threads()
+    for k in (threads, 1):
+        numba.set_num_threads(k)
+        try:
+            venv.reset(seed=2)
+            runs.append(np.stack([venv.step(a)[0] for a in actions]))
+        finally:
+            numba.set_num_threads(threads)
+    np.testing.assert_array_equal(runs[0], runs[1])

@@ -27,6 +27,10 @@ import numba
 PARALLEL_FROM = 512
 """Trucks from which the loops run in parts over threads (a control step of 512 trucks with
 MADRC takes ~1–2 ms, a split's hand-over ~15 µs per helper)."""
+PARALLEL_FROM_PER_TRUCK = 128
+"""The same for the loops of trucks with a plant map each (domain randomisation: ~4 µs per
+truck and control step with MADRC). Measured, MADRC, 2 threads against one: 96 trucks +35 %,
+128 +27 %, 256 +39 %, 64 −8 %; with a shared map 256 and 384 trucks lost 13–19 %."""
 
 
 class _Helpers:
@@ -67,14 +71,15 @@ def _helpers(pid: int) -> _Helpers:
     return _Helpers()
 
 
-def run_split(kernel: Callable[..., None], n: int, *args: object, block: int = 1) -> None:
-    """``kernel(i0, i1, *args)`` for trucks 0 … n−1: in this thread below PARALLEL_FROM
+def run_split(kernel: Callable[..., None], n: int, *args: object, block: int = 1,
+              parallel_from: int = PARALLEL_FROM) -> None:
+    """``kernel(i0, i1, *args)`` for trucks 0 … n−1: in this thread below ``parallel_from``
     trucks, else in contiguous parts of whole ``block``s of trucks (the loops' block width,
     so that the threads run the very blocks one thread would: the same bits) over
     ``numba.get_num_threads()`` threads (``NUMBA_NUM_THREADS`` sets it), the kernel compiled
     with ``nogil``. The parts write disjoint rows; a part's exception is raised here, after
     every part has ended."""
-    k = numba.get_num_threads() if n >= PARALLEL_FROM else 1
+    k = numba.get_num_threads() if n >= parallel_from else 1
     if k <= 1:
         kernel(0, n, *args)
         return

@@ -29,7 +29,7 @@ import numpy as np
 from ..physics.params import N_WHEELS
 from ..physics.plant import N_BODY
 from ..physics.sensors import I_ATTITUDE, N_LINEAR, N_MEAS
-from .parts import run_split
+from .parts import PARALLEL_FROM, PARALLEL_FROM_PER_TRUCK, run_split
 from .sensor_chain import NO_SENSORS, LoopSensors, SensorArgs, sense_block, sense_last
 
 WIDTH = 64
@@ -45,6 +45,11 @@ _ATT = I_ATTITUDE.start
 N_ATTITUDE = I_ATTITUDE.stop - I_ATTITUDE.start
 """Linear-measurement columns a plant step advances for a law with exact sensors: the
 attitude, which leads the linear measurement (tests/test_loop_kernels.py)."""
+
+
+def parallel_from(wp: np.ndarray) -> int:
+    """Trucks from which the loops split over threads for the plant map(s) ``wp``."""
+    return PARALLEL_FROM if wp.shape[0] == 1 else PARALLEL_FROM_PER_TRUCK
 
 
 def block_width(n: int, n_maps: int) -> int:
@@ -287,4 +292,4 @@ def run_plant(x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
     sens, head0 = NO_SENSORS if sensing is None else sensing
     width = block_width(n, wp.shape[0])
     run_split(_plant_range, n, width, x, meas, r, w, road, wp, rows, n_sub, lim, act0, tail,
-              out, reach, fed, sens, head0, block=width)
+              out, reach, fed, sens, head0, block=width, parallel_from=parallel_from(wp))
