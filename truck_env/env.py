@@ -119,12 +119,15 @@ class FireTruckAttitudeEnv(gym.Env):
             raise ValueError(f"action has shape {a.shape}; expected {self.action_space.shape}")
         if self._pairs:  # one entry per axle -> both struts of the axle
             a = per_wheel(a, "axle_pairs")
-        values = a.tolist()  # 6 numbers: plain Python is cheaper than numpy here
-        # NaN and ±inf make the sum non-finite (so may huge finite values: checked one by one)
-        if not math.isfinite(sum(values)) and not all(map(math.isfinite, values)):
-            raise ValueError(f"action must be finite, got {action!r}")
-        n_clip = 0
-        if max(values) > 1.0 or min(values) < -1.0:
+        # 6 numbers: plain Python is cheaper than numpy here, and one chained comparison each
+        # than max and min (NaN fails every comparison: it takes the second branch)
+        v0, v1, v2, v3, v4, v5 = values = a.tolist()
+        if (-1.0 <= v0 <= 1.0 and -1.0 <= v1 <= 1.0 and -1.0 <= v2 <= 1.0
+                and -1.0 <= v3 <= 1.0 and -1.0 <= v4 <= 1.0 and -1.0 <= v5 <= 1.0):
+            n_clip = 0
+        else:
+            if not all(map(math.isfinite, values)):
+                raise ValueError(f"action must be finite, got {action!r}")
             n_clip = sum(1 for x in values if x > 1.0 or x < -1.0)
         if sim.one is not None:
             step_one(sim, a, n_clip)

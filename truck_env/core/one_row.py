@@ -40,6 +40,20 @@ def fold_row(x: np.ndarray, s: int, a: np.ndarray, w_xa: np.ndarray,
 
 
 @numba.njit(cache=True)
+def fold_step(x: np.ndarray, s: int, a: np.ndarray, w_xa: np.ndarray, pre: np.ndarray,
+              n_out: int, f0: int, neg_w: np.ndarray, m0: int, terms: np.ndarray,
+              obs: np.ndarray) -> tuple[np.ndarray, float]:
+    """The single env's folded step in one call: :func:`fold_row`'s row (n_out outputs, then
+    the scaled reading the map folds in), :func:`row_terms` of its outputs into ``terms``,
+    and the reading into ``obs`` (float32, its first entries); returns (row, top)."""
+    full = fold_row(x, s, a, w_xa, pre)
+    top = row_terms(full[:n_out], f0, neg_w, m0, terms)
+    for c in range(full.shape[0] - n_out):
+        obs[c] = full[n_out + c]
+    return full, top
+
+
+@numba.njit(cache=True)
 def row_terms(row: np.ndarray, f0: int, neg_w: np.ndarray, m0: int,
               terms: np.ndarray) -> float:
     """The reward's terms of one output row into ``terms`` (6,) [heave, pitch, roll, effort,

@@ -38,7 +38,7 @@ from ..physics.sensors import (
 from .blas import BlasThreads
 from .checks import MAX_FORCE_SQ, checked_forces, non_finite_forces, non_finite_state
 from .fused import N_SIG
-from .one_row import fold_row, row_terms, scaled_obs
+from .one_row import fold_step, row_terms, scaled_obs
 from .sim_plant import loop_step
 from .termination import TERMINATIONS
 
@@ -167,7 +167,9 @@ def step_one(sim: TruckSim, action: Any, n_clip: int) -> None:
         if (action.dtype is not _F32 and action.dtype is not _F64) or \
                 not action.flags.c_contiguous:
             action = np.ascontiguousarray(action, dtype=np.float64)
-        full = fold_row(sim.out[0], one.s, action, one.w_xa, one.pre[p])
+        full, top = fold_step(sim.out[0], one.s, action, one.w_xa, one.pre[p], one.n_out,
+                              one.feat0, one.neg_w, one.sl_margin.start, one.terms,
+                              sim._obs_scaled)
         out = full[:one.n_out]
     else:
         a = np.asarray(action, dtype=np.float64)
@@ -177,8 +179,8 @@ def step_one(sim: TruckSim, action: Any, n_clip: int) -> None:
             out = loop_step(sim, scale * a[None], sim.ext_buf[p])[0]
         else:
             out = substeps_one(sim, a)
+        top = row_terms(out, one.feat0, one.neg_w, one.sl_margin.start, one.terms)
     sim.out = out2 = out[None]
-    top = row_terms(out, one.feat0, one.neg_w, one.sl_margin.start, one.terms)
     # the single env's terms live in sim._last_terms (a list: a numpy row costs ~1 µs here);
     # sim.terms is the batched path's and is written at resets only
     sim._last_terms = t = one.terms.tolist()
@@ -196,8 +198,7 @@ def step_one(sim: TruckSim, action: Any, n_clip: int) -> None:
         one.code = 0
     sim.t += 1
     sim.p = p + 1
-    if one.folds:
-        sim._obs_meas[0] = full[one.n_out:]
+    if one.folds:  # the reading is written (fold_step)
         if sim._obs_base is not None:
             np.divide(out[sim._sl_base], sim.lim, out=sim._obs_base[0])
     else:
@@ -295,7 +296,10 @@ def info_one(sim: TruckSim) -> dict[str, Any]:
     one = sim.one
     row = sim.out[0].copy()
     m0, sl = one.m0, one.sl
-    v = row[m0:m0 + N_MEAS].tolist()  # the measurement's floats
+    # the floats: attitude, rates and vertical acceleration, then jet force and flow (next
+    # to each other); two short lists cost ~0.3 µs less than the whole reading's
+    v = row[m0:m0 + I_VERT_ACC + 1].tolist()
+    jet, flow = row[m0 + I_JET_FORCE:m0 + I_FLOW + 1].tolist()
     t = sim._last_terms
     return {
         "time_s": (sim.t - one.k0) * sim.control_dt,
@@ -308,7 +312,7 @@ def info_one(sim: TruckSim) -> dict[str, Any]:
         "stroke_rate_m_s": row[sl["stroke_rate_m_s"]],
         "tyre_force_n": row[sl["tyre_force_n"]],
         "road_height_m": row[sl["road_height_m"]],
-        "jet_force_n": v[I_JET_FORCE], "flow_lps": v[I_FLOW],
+        "jet_force_n": jet, "flow_lps": flow,
         "pose_rad": row[sl["pose_rad"]], "n_clipped": one.n_clip,
         "reward_terms": {"heave": t[0], "pitch": t[1], "roll": t[2], "effort": t[3],
                          "stroke": t[4]},
