@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 
 import truck_env  # noqa: F401  (registers the env)
+from truck_env.core.blas import BlasThreads
+from truck_env.core.lean import narrow_product
 from truck_env.core.one_row import finish_rows, row_terms
 from truck_env.core.parts import PARALLEL_FROM, PARALLEL_FROM_PER_TRUCK, run_split
 from truck_env.core.plant_loop import parallel_from
@@ -168,3 +170,16 @@ def test_trucks_with_a_map_each_split_from_their_threshold_with_the_bits_of_one_
         finally:
             numba.set_num_threads(threads)
     np.testing.assert_array_equal(runs[0], runs[1])
+
+
+@pytest.mark.parametrize("n", [PARALLEL_FROM + 37, 4096])
+def test_the_narrow_product_over_threads_has_the_bits_of_numpys_one_product(n: int) -> None:
+    rng = np.random.default_rng(n)
+    x = rng.standard_normal((n, 40))[:, :24]  # strided columns, as the env's state view
+    a = rng.uniform(-1, 1, (n, 6)).astype(np.float32)
+    ext = rng.standard_normal((n, 90))[:, :81]
+    w = rng.standard_normal((24 + 6 + 81, 55))
+    with BlasThreads(1):  # the vector env's setting
+        want = np.concatenate((x, a, ext), axis=1) @ w
+        got = narrow_product(x, a, ext, w)
+    np.testing.assert_array_equal(got, want)

@@ -46,6 +46,36 @@ def narrow_maps(w_control: np.ndarray, w_plant: np.ndarray, lay_p: Layout, n_ctr
             np.ascontiguousarray(plant[..., keep, :]))
 
 
+def narrow_product(x: np.ndarray, a: np.ndarray, ext: np.ndarray, w: np.ndarray
+                   ) -> np.ndarray:
+    """``[x | a | ext] @ w`` (N, ·) for every truck, ``w`` one map shared by the trucks: in
+    parts of whole blocks over threads (:func:`_product`; numpy's ``concatenate`` and
+    ``matmul`` ran on one core: at N = 4096, 111 inputs, 1.29 ms in one part, 0.92 in two,
+    the same bits)."""
+    n = x.shape[0]
+    inp = np.empty((n, x.shape[1] + a.shape[1] + ext.shape[1]))
+    out = np.empty((n, w.shape[1]))
+    run_split(_product, n, x, np.asarray(a, dtype=float), ext, w, inp, out, block=64)
+    return out
+
+
+@numba.njit(cache=True, nogil=True)
+def _product(i0: int, i1: int, x: np.ndarray, a: np.ndarray, ext: np.ndarray, w: np.ndarray,
+             inp: np.ndarray, out: np.ndarray) -> None:
+    """Rows i0 … i1−1 of :func:`narrow_product`: ``inp`` = [x | a | ext], then one BLAS
+    product (parts start at multiples of 64 rows: OpenBLAS's edge rows, which use other
+    kernels, are then the same rows as in one product)."""
+    s, na = x.shape[1], a.shape[1]
+    for i in range(i0, i1):
+        for c in range(s):
+            inp[i, c] = x[i, c]
+        for c in range(na):
+            inp[i, s + c] = a[i, c]
+        for c in range(ext.shape[1]):
+            inp[i, s + na + c] = ext[i, c]
+    np.dot(inp[i0:i1], w, out[i0:i1])
+
+
 class LeanCompleter:
     """Builds the full output row layout of :class:`truck_env.core.fused.Layout` from the narrow
     product ``[x⁺ | linear measurement]``."""

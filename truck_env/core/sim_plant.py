@@ -24,6 +24,7 @@ from ..physics.tyre_contact import effective_road_m
 from .checks import MAX_FORCE_SQ, checked_forces, non_finite_forces
 from .contact import contact_outputs
 from .fused import N_SIG
+from .lean import narrow_product
 from .plant_loop import linear_road, run_plant
 from .refill import preview_heights
 
@@ -35,9 +36,12 @@ def control_product(sim: TruckSim, a: np.ndarray, ext: np.ndarray) -> np.ndarray
     """Without a controller, sensor errors and unilateral tyres: the whole control step as
     one product ``[x | a | ext] @ W`` with the control map (:mod:`truck_env.core.fused`), the
     narrow one's row completed (lean)."""
-    inp = np.concatenate((sim.out[:, :sim.s], a, ext[:, :sim._col_now] if sim.lean else ext),
-                         axis=1)
-    out = apply_map(inp, sim._w_ctrl)
+    if sim.lean and not sim.per_truck:  # many rows: over threads
+        out = narrow_product(sim.out[:, :sim.s], a, ext[:, :sim._col_now], sim._w_ctrl)
+    else:
+        inp = np.concatenate((sim.out[:, :sim.s], a, ext[:, :sim._col_now] if sim.lean
+                              else ext), axis=1)
+        out = apply_map(inp, sim._w_ctrl)
     if sim.lean:
         applied = out[:, N_STATE:N_STATE + N_WHEELS] if sim.lagged else a * sim.lim
         if not sim.road_linear:  # the road input of the step's last plant step
