@@ -65,7 +65,7 @@ from .adrc_floats import N_FLOAT_CONSTANTS, float_constants, float_step
 from .base import Controller, PoseCache, matmul_rows
 from .fal import fal
 from .gains import LinearADRCGains, NonlinearADRCGains
-from .loop_kernel import LAW_ADRC, N_HELD, N_Z, NO_GEO, run_law_loop
+from .loop_kernel import LAW_ADRC, N_HELD, N_Z, NO_GEO, run_law_loop, states_to_rows
 
 DESIGN_MODELS = ("plant", "conventional")
 
@@ -271,7 +271,7 @@ class ADRCController(Controller):
                 f_l = float(meas[0, I_JET_FORCE])
                 d[0, :3] = (f_l * h[0], f_l * h[1], f_l * h[2])
         else:
-            z[:] = self._z.transpose(2, 1, 0).reshape(n, 9)  # channel-major rows
+            states_to_rows(self._z, z)  # channel-major rows
             np.logical_and(self._pending, self._start_pending, out=start)
             self._pending[:] = False
             if self.jet_model and sensing is None:  # F_l·H (eq 30), held over the step

@@ -337,6 +337,18 @@ def _law_range(i0: int, i1: int, width: int, law: int, c: np.ndarray, z: np.ndar
                     lim, act0, tail, base_out, out, reach, fed, sens, head0, geo)
 
 
+@numba.njit(cache=True)
+def states_to_rows(zc: np.ndarray, z: np.ndarray) -> None:
+    """The ADRC observer's states (3 [z1, z2, z3], 3 channels, N) into the loop's rows
+    (N, 9) channel-major, ``z[i, 3·ch + k] = zc[k, ch, i]`` (numpy's copy through the
+    transposed view took ~80 µs at N = 4096, this pass ~13 µs; the way back, which writes
+    contiguous rows of ``zc``, is as fast in numpy, ~29 µs)."""
+    for i in range(z.shape[0]):
+        for ch in range(3):
+            for k in range(3):
+                z[i, 3 * ch + k] = zc[k, ch, i]
+
+
 def run_law_loop(law: int, c: np.ndarray, z: np.ndarray, start: np.ndarray, d: np.ndarray,
                  x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
                  road: np.ndarray, wp: np.ndarray, rows: np.ndarray, n_sub: int, lim: float,
