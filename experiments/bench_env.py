@@ -234,13 +234,15 @@ def _reset_time(n_envs: int, repeats: int, **kwargs: object) -> float:
 
 def _ceilings(n_envs: int, repeats: int, blas_threads: int | None) -> None:
     """Upper bounds at N trucks from single parts of a step, each timed alone: the one
-    product of the control map (no base), the road refill per step, and MADRC's compiled
+    product of the control map (no base; with its input rows' copy), the road refill per
+    step, and MADRC's compiled
     loop (its n calls and n plant steps, with the output rows completed). A target above a
     ceiling cannot be met without changing that part."""
     import gymnasium as gym
     import numpy as np
 
     from truck_env.core.blas import BlasThreads
+    from truck_env.core.lean import narrow_product
     from truck_env.core.sim_plant import loop_step
 
     venv = gym.make_vec("FireTruckAttitude-v0", num_envs=n_envs,
@@ -248,8 +250,8 @@ def _ceilings(n_envs: int, repeats: int, blas_threads: int | None) -> None:
     venv.reset(seed=0)
     sim = venv.unwrapped.sim
     ext = sim.ext_buf[0]
-    inp = np.concatenate((sim.out[:, :sim.s], np.zeros((n_envs, 6)),
-                          ext[:, :sim._col_now] if sim.lean else ext), axis=1)
+    zero = np.zeros((n_envs, 6))
+    inp = np.concatenate((sim.out[:, :sim.s], zero, ext), axis=1)
     idx = np.arange(n_envs)
     madrc = gym.make_vec("FireTruckAttitude-v0", num_envs=n_envs,
                          vectorization_mode="vector_entry_point", base_controller="madrc")
@@ -267,7 +269,11 @@ def _ceilings(n_envs: int, repeats: int, blas_threads: int | None) -> None:
         return best
 
     with BlasThreads(blas_threads):
-        t_prod = timed(lambda: inp @ sim._w_ctrl)
+        if sim.lean:  # the env's own product: its rows' copy and BLAS, over threads
+            t_prod = timed(lambda: narrow_product(sim.out[:, :sim.s], zero,
+                                                  ext[:, :sim._col_now], sim._w_ctrl))
+        else:
+            t_prod = timed(lambda: inp @ sim._w_ctrl)
         t_road = timed(lambda: sim._fill_many(idx, 0, sim.k), per=sim.k_chunk)
         t_ctrl = timed(lambda: loop_step(msim, residual, msim.ext_buf[0]))
     print(f"\n# ceilings at N = {n_envs} (each part alone, best of {max(repeats, 3)}):")
