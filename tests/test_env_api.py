@@ -213,14 +213,21 @@ def test_control_step_not_a_multiple_of_plant_step_raises() -> None:
     assert info["time_s"] == pytest.approx(0.02)
 
 
-def test_non_finite_or_misshaped_action_raises() -> None:
-    env = gym.make(ENV_ID)
+@pytest.mark.parametrize("kw", [{}, {"base_controller": "madrc"},
+                                {"action_layout": "axle_pairs"}])
+def test_non_finite_or_misshaped_action_raises(kw: dict) -> None:
+    """A NaN or ±inf in any entry names the action (not the plant or the controller)."""
+    env = gym.make(ENV_ID, **kw)
     env.reset(seed=0)
-    for bad in (np.array([0, 0, np.nan, 0, 0, 0]), np.array([np.inf, 0, 0, 0, 0, 0])):
-        with pytest.raises(ValueError, match="finite"):
-            env.unwrapped.step(bad)
+    n = env.action_space.shape[0]
+    for position in range(n):
+        for value in (np.nan, np.inf, -np.inf):
+            bad = np.zeros(n)
+            bad[position] = value
+            with pytest.raises(ValueError, match="action must be finite"):
+                env.unwrapped.step(bad)
     with pytest.raises(ValueError, match="shape"):
-        env.unwrapped.step(np.zeros(5))
+        env.unwrapped.step(np.zeros(n - 1))
 
 
 def test_out_of_range_actions_are_clipped_and_counted() -> None:

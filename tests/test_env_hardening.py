@@ -101,6 +101,21 @@ def test_a_non_finite_state_raises_in_both_paths() -> None:
         vec.step(np.zeros((2, 6)))
 
 
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # the overflow put in by hand
+@pytest.mark.parametrize("value", [math.nan, math.inf, 1e300])
+@pytest.mark.parametrize("n_envs", [1, 3, 600])
+def test_a_state_whose_reward_overflows_raises_in_every_path(n_envs: int, value: float
+                                                             ) -> None:
+    """A finite 1e300 in the heave makes the reward −inf while every margin stays finite:
+    the step raises instead of returning it (the last truck, at 600 in a helper thread's
+    part)."""
+    env = _env() if n_envs == 1 else _env(n_envs)
+    env.reset(seed=0)
+    env.sim.out[-1, 0] = value
+    with pytest.raises(NonFiniteError, match="state became non-finite"):
+        env.step(np.zeros(6) if n_envs == 1 else np.zeros((n_envs, 6)))
+
+
 @pytest.mark.parametrize(("kw", "name"), [
     ({"actuator_lag_s": 1e-300}, "actuator_lag_s"),
     ({"reward_weights": {"heave_ref_m": 1e-300}}, "heave_ref_m"),

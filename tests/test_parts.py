@@ -3,8 +3,15 @@
 
 from __future__ import annotations
 
+import contextlib
+import gc
 import math
+import signal
 import threading
+import time
+import weakref
+from collections.abc import Callable
+from typing import Any
 
 import gymnasium as gym
 import numba
@@ -12,6 +19,7 @@ import numpy as np
 import pytest
 
 import truck_env  # noqa: F401  (registers the env)
+from baselines import loop_kernel
 from truck_env.core.blas import BlasThreads
 from truck_env.core.lean import narrow_product
 from truck_env.core.one_row import finish_rows, row_terms
@@ -59,6 +67,43 @@ def test_a_helper_part_raises_in_the_caller_and_the_helpers_go_on() -> None:
     assert out[0] == 1.0  # the caller's own part ran to its end
     run_split(_fill, out.size, out, 1.0)  # the helper that raised serves the next split
     np.testing.assert_array_equal(out, np.arange(out.size))
+
+
+@pytest.mark.skipif(numba.get_num_threads() < 2, reason="needs two numba threads")
+def test_helpers_keep_nothing_of_a_split_alive() -> None:
+    """After a split (also a failed one) no helper holds its arrays."""
+    for kernel, arg in ((_fill, 1.0), (_fail_from, PARALLEL_FROM)):
+        out = np.zeros(PARALLEL_FROM + 5)
+        ref = weakref.ref(out)
+        with contextlib.suppress(ValueError):  # _fail_from's part raises
+            run_split(kernel, out.size, out, arg)
+        del out
+        gc.collect()
+        assert ref() is None
+
+
+def _slow_helper_part(i0: int, i1: int, out: np.ndarray) -> None:
+    """The caller's part (i0 = 0) returns at once, a helper's writes after 0.3 s."""
+    if i0 > 0:
+        time.sleep(0.3)
+        out[i0:i1] = 1.0
+
+
+@pytest.mark.skipif(numba.get_num_threads() < 2, reason="needs two numba threads")
+def test_an_interrupt_while_waiting_is_raised_after_every_part_has_ended() -> None:
+    def interrupt(signum: int, frame: object) -> None:
+        raise KeyboardInterrupt
+
+    out = np.zeros(PARALLEL_FROM + 5)
+    previous = signal.signal(signal.SIGALRM, interrupt)
+    try:
+        signal.setitimer(signal.ITIMER_REAL, 0.05)  # while the caller waits for the helper
+        with pytest.raises(KeyboardInterrupt):
+            run_split(_slow_helper_part, out.size, out)
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+    assert out[-1] == 1.0  # the helper's part had ended: nothing writes any more
 
 
 def test_splits_from_several_caller_threads_at_once() -> None:
@@ -133,8 +178,9 @@ def test_finish_rows_marks_non_finite_rows_and_leaves_obs_to_the_sensors() -> No
 
 
 @pytest.mark.parametrize("n_envs", [3, PARALLEL_FROM + 1])
-def test_batched_rewards_equal_the_single_envs_bits(n_envs: int) -> None:
-    """Both paths evaluate the reward with row_terms: the same bits from the same rows."""
+def test_the_batched_reward_is_row_terms_of_each_output_row(n_envs: int) -> None:
+    """The vector env's reward and terms are the single env's row_terms of each truck's
+    output row, bit for bit (small N and parts over threads)."""
     venv = gym.make_vec("FireTruckAttitude-v0", num_envs=n_envs,
                         vectorization_mode="vector_entry_point", base_controller="madrc")
     venv.reset(seed=1)
@@ -151,7 +197,7 @@ def test_batched_rewards_equal_the_single_envs_bits(n_envs: int) -> None:
 
 @pytest.mark.skipif(numba.get_num_threads() < 2, reason="needs two numba threads")
 def test_trucks_with_a_map_each_split_from_their_threshold_with_the_bits_of_one_thread(
-        ) -> None:
+        monkeypatch: pytest.MonkeyPatch) -> None:
     """Domain randomisation (a plant map per truck) splits from PARALLEL_FROM_PER_TRUCK
     trucks on; the parts hold whole trucks, so one thread gives the same bits."""
     n = PARALLEL_FROM_PER_TRUCK + 3
@@ -160,6 +206,13 @@ def test_trucks_with_a_map_each_split_from_their_threshold_with_the_bits_of_one_
                         vectorization_mode="vector_entry_point", base_controller="madrc",
                         randomization={})
     actions = np.random.default_rng(1).uniform(-1, 1, (6, n, 6))
+    splits: list[object] = []
+
+    def spy(kernel: Callable[..., None], n_trucks: int, *args: object, **kw: Any) -> None:
+        splits.append(kw["parallel_from"])
+        run_split(kernel, n_trucks, *args, **kw)
+
+    monkeypatch.setattr(loop_kernel, "run_split", spy)
     runs = []
     threads = numba.get_num_threads()
     for k in (threads, 1):
@@ -170,10 +223,11 @@ def test_trucks_with_a_map_each_split_from_their_threshold_with_the_bits_of_one_
         finally:
             numba.set_num_threads(threads)
     np.testing.assert_array_equal(runs[0], runs[1])
+    assert splits and set(splits) == {PARALLEL_FROM_PER_TRUCK}  # the law's loop split
 
 
 @pytest.mark.parametrize("n", [PARALLEL_FROM + 37, 4096])
-def test_the_narrow_product_over_threads_has_the_bits_of_numpys_one_product(n: int) -> None:
+def test_the_narrow_product_over_threads_has_the_bits_of_one_part(n: int) -> None:
     rng = np.random.default_rng(n)
     x = rng.standard_normal((n, 40))[:, :24]  # strided columns, as the env's state view
     a = rng.uniform(-1, 1, (n, 6)).astype(np.float32)
@@ -182,4 +236,12 @@ def test_the_narrow_product_over_threads_has_the_bits_of_numpys_one_product(n: i
     with BlasThreads(1):  # the vector env's setting
         want = np.concatenate((x, a, ext), axis=1) @ w
         got = narrow_product(x, a, ext, w)
-    np.testing.assert_array_equal(got, want)
+        threads = numba.get_num_threads()
+        numba.set_num_threads(1)
+        try:
+            one_part = narrow_product(x, a, ext, w)
+        finally:
+            numba.set_num_threads(threads)
+    np.testing.assert_array_equal(got, one_part)  # the parts: the bits of one product
+    # numba's BLAS (scipy's OpenBLAS) and numpy's may differ in the last bits
+    np.testing.assert_allclose(got, want, rtol=1e-13, atol=1e-12)

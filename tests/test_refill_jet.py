@@ -1,6 +1,7 @@
 """The jet's inputs precomputed per chunk (truck_env.core.refill.jet_signals) against the
 spray law per truck: F = ρ q² / A (eq 4) of the scaled flow, w = F · lever arms at the pose
-(eq 5), for trucks with a held pose and trucks whose monitor moves, in any order."""
+(eq 5; a held pose's constant arms as given), for trucks with a held pose and trucks whose
+monitor moves, in any order."""
 
 from __future__ import annotations
 
@@ -25,8 +26,9 @@ def _sims() -> list:
 def test_jet_signals_follow_the_spray_law_for_held_and_moving_poses() -> None:
     held, moving = _sims()
     specs = [*held.specs, *moving.specs]
-    arms = [*held._arms, *moving._arms]
     assert all(a is not None for a in held._arms) and all(a is None for a in moving._arms)
+    # each held truck's own arms (a row given another truck's would show)
+    arms = [a * (1.0 + 0.25 * i) for i, a in enumerate(held._arms)] + list(moving._arms)
     idx = np.array([4, 0, 3, 2, 5])  # mixed, out of order, truck 1 left out
     t_s = np.linspace(0.0, 3.0, 7)[None, :] + 0.1 * np.arange(len(idx))[:, None]
     b, rho = held.params.boom, held.params.water.density_kg_m3
@@ -40,7 +42,8 @@ def test_jet_signals_follow_the_spray_law_for_held_and_moving_poses() -> None:
         angles = np.broadcast_to(np.stack([pose.luffing_rad, pose.rotation_rad,
                                            pose.jet_elevation_rad, pose.jet_azimuth_rad],
                                           axis=-1), (t_s.shape[1], 4))
-        lever = np.broadcast_to(jet_lever_arms(b, pose), (t_s.shape[1], 3))
+        lever = np.broadcast_to(jet_lever_arms(b, pose) if arms[i] is None else arms[i],
+                                (t_s.shape[1], 3))
         np.testing.assert_allclose(got[r, :, 0], force, rtol=1e-14)
         np.testing.assert_allclose(got[r, :, 1], flow, rtol=1e-14)
         np.testing.assert_allclose(got[r, :, 2:6], angles, rtol=1e-14)

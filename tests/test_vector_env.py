@@ -99,7 +99,9 @@ def test_seed_list_and_spaces_and_info_masks() -> None:
     sim = venv.unwrapped.sim
     for key in ("stroke_m", "heave_m", "tyre_force_n", "base_force_n"):  # fresh memory
         assert not np.shares_memory(info[key], sim.out)
+        assert info[key].base is None  # its own: keeping it keeps nothing else alive
     assert not np.shares_memory(info["reward_terms"]["heave"], sim.terms)
+    assert info["reward_terms"]["heave"].base is None
     out0 = sim.out.copy()
     info["stroke_m"][:] = 1.0
     info["reward_terms"]["heave"][:] = 1.0

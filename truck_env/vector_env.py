@@ -13,7 +13,7 @@
   trajectories equal those of N single envs (to floating-point rounding of the batched
   matrix product, ~1e-12 relative).
 * ``info`` is a Gymnasium vector info dict: every Contract 4 key holds an array over the
-  sub-envs (fresh memory, views of one copy) with its ``"_key"`` mask (all True, one
+  sub-envs (fresh copies) with its ``"_key"`` mask (all True, one
   shared read-only array: every sub-env reports every key every step).
 * Large N: from ``truck_env.core.lean.LEAN_MIN_ENVS`` trucks the core uses its narrow product.
 * ``blas_threads`` (default 1): BLAS threads while the env steps and resets

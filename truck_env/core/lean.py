@@ -50,8 +50,9 @@ def narrow_product(x: np.ndarray, a: np.ndarray, ext: np.ndarray, w: np.ndarray
                    ) -> np.ndarray:
     """``[x | a | ext] @ w`` (N, ·) for every truck, ``w`` one map shared by the trucks: in
     parts of whole blocks over threads (:func:`_product`; numpy's ``concatenate`` and
-    ``matmul`` ran on one core: at N = 4096, 111 inputs, 1.29 ms in one part, 0.92 in two,
-    the same bits)."""
+    ``matmul`` ran on one core: at N = 4096, 111 inputs, 1.29 ms in one part, 0.92 in two).
+    The parts give the bits of one part; numba's BLAS is scipy's OpenBLAS, numpy's its own,
+    equal here with the env's one BLAS thread, elsewhere perhaps not in the last bits."""
     n = x.shape[0]
     inp = np.empty((n, x.shape[1] + a.shape[1] + ext.shape[1]))
     out = np.empty((n, w.shape[1]))
@@ -63,8 +64,9 @@ def narrow_product(x: np.ndarray, a: np.ndarray, ext: np.ndarray, w: np.ndarray
 def _product(i0: int, i1: int, x: np.ndarray, a: np.ndarray, ext: np.ndarray, w: np.ndarray,
              inp: np.ndarray, out: np.ndarray) -> None:
     """Rows i0 … i1−1 of :func:`narrow_product`: ``inp`` = [x | a | ext], then one BLAS
-    product (parts start at multiples of 64 rows: OpenBLAS's edge rows, which use other
-    kernels, are then the same rows as in one product)."""
+    product (parts start at multiples of 64 rows, a multiple of OpenBLAS's row unrolling:
+    its edge rows, which use other kernels, are then the same rows as in one product; a
+    split at row 4095 or 333 changed bits, at 1000 or 2048 not)."""
     s, na = x.shape[1], a.shape[1]
     for i in range(i0, i1):
         for c in range(s):

@@ -8,14 +8,13 @@ numba ``prange``: its compile doubled the first step's (11 s more at N = 1024) a
 
 The helper threads are started on a process's first split and then wait for parts: starting
 and joining a thread costs ~0.1 ms here, handing a part to a waiting one ~15 µs, and a vector
-env at N = 4096 splits twice per control step. They are daemon threads (nothing to shut
-down at exit), kept per process (a forked child starts its own), and hold no data between
-parts: the results do not depend on them.
+env at N = 4096 splits three times per control step. They are daemon threads (nothing to shut
+down at exit), kept per process (a forked child forgets its parent's: ``os.register_at_fork``)
+and hold no references between parts: the results do not depend on them.
 """
 
 from __future__ import annotations
 
-import functools
 import os
 import queue
 import threading
@@ -36,13 +35,29 @@ truck and control step with MADRC). Measured, MADRC, 2 threads against one: 96 t
 class _Helpers:
     """Helper threads of one process, each with its own inbox of parts."""
 
+    _lock = threading.Lock()
+    _current: _Helpers | None = None
+
     def __init__(self) -> None:
-        self._grow = threading.Lock()
         self._inboxes: list[queue.SimpleQueue[Any]] = []
+
+    @classmethod
+    def get(cls) -> _Helpers:
+        """This process's helpers (made on first use)."""
+        with cls._lock:
+            if cls._current is None:
+                cls._current = cls()
+            return cls._current
+
+    @classmethod
+    def forget(cls) -> None:
+        """In a forked child: its parent's helper threads do not exist there."""
+        cls._lock = threading.Lock()
+        cls._current = None
 
     def inboxes(self, k: int) -> list[queue.SimpleQueue[Any]]:
         """The first k inboxes, starting helper threads as needed."""
-        with self._grow:
+        with self._lock:
             while len(self._inboxes) < k:
                 inbox: queue.SimpleQueue[Any] = queue.SimpleQueue()
                 threading.Thread(target=_serve, args=(inbox,), daemon=True,
@@ -51,24 +66,24 @@ class _Helpers:
             return self._inboxes[:k]
 
 
+os.register_at_fork(after_in_child=_Helpers.forget)
+
+
 def _serve(inbox: queue.SimpleQueue[Any]) -> None:
     """A helper thread: run each part from ``inbox`` and report to the part's own queue
-    (None, or the exception it raised); callers in several threads simply queue up."""
+    (None, or the exception it raised); callers in several threads simply queue up. The
+    part's references are dropped before it reports, so that a helper keeps nothing of a
+    split alive."""
     while True:
         kernel, i0, i1, args, done = inbox.get()
+        result: BaseException | None = None
         try:
             kernel(i0, i1, *args)
         except BaseException as exc:  # re-raised in the caller's thread
-            done.put(exc)
-        else:
-            done.put(None)
-
-
-@functools.cache
-def _helpers(pid: int) -> _Helpers:
-    """This process's helpers (keyed by pid: a forked child has none of its parent's
-    threads)."""
-    return _Helpers()
+            result = exc
+        del kernel, args
+        done.put(result)
+        del done, result
 
 
 def run_split(kernel: Callable[..., None], n: int, *args: object, block: int = 1,
@@ -87,7 +102,7 @@ def run_split(kernel: Callable[..., None], n: int, *args: object, block: int = 1
     size = (per_part + block - 1) // block * block  # whole blocks
     parts = [(i, min(n, i + size)) for i in range(0, n, size)]
     done: queue.SimpleQueue[BaseException | None] = queue.SimpleQueue()
-    for inbox, (i0, i1) in zip(_helpers(os.getpid()).inboxes(len(parts) - 1), parts[1:],
+    for inbox, (i0, i1) in zip(_Helpers.get().inboxes(len(parts) - 1), parts[1:],
                                strict=True):
         inbox.put((kernel, i0, i1, args, done))
     errors: list[BaseException] = []
@@ -95,9 +110,17 @@ def run_split(kernel: Callable[..., None], n: int, *args: object, block: int = 1
         kernel(*parts[0], *args)
     except BaseException as exc:
         errors.append(exc)
+    stop: BaseException | None = None
     for _ in parts[1:]:  # wait for every part: none may still write when this returns
-        exc = done.get()
-        if exc is not None:
-            errors.append(exc)
+        while True:
+            try:
+                result = done.get()
+                break
+            except BaseException as exc:  # e.g. KeyboardInterrupt: raised once all ended
+                stop = stop or exc
+        if result is not None:
+            errors.append(result)
+    if stop is not None:
+        raise stop
     if errors:
         raise errors[0]

@@ -23,29 +23,25 @@ if TYPE_CHECKING:
 
 
 def info_batch(sim: TruckSim) -> dict[str, Any]:
-    """Contract 4 for every truck: arrays (N, ...) in SI units, fresh memory: the output
-    row's entries are views of one fresh copy of its [meas | tyre | road_last | base]
-    columns, the reward terms of one copy of the terms (one pass over the rows each: at
-    N = 4096 ~0.1 ms, where a copy per entry re-read the rows 25 times, ~0.35 ms)."""
-    lo, hi = sim._sl_meas.start, sim._sl_base.stop
-    blk = sim.out[:, lo:hi].copy()
-
-    def cols(sl: slice) -> np.ndarray:
-        return blk[:, sl.start - lo:sl.stop - lo]
-
-    m = blk[:, :sim._sl_meas.stop - lo]
-    t = sim.terms.copy()
+    """Contract 4 for every truck: arrays (N, ...) in SI units, all fresh copies, one per
+    entry (views of one shared copy cost 0.14 ms against 0.30 at N = 4096, but keeping one
+    entry kept all 49 columns alive: 482 MB against 9.8 MB for 300 steps' ``roll_rad``)."""
+    out = sim.out
+    m = out[:, sim._sl_meas]
+    terms = {name: sim.terms[:, j].copy() for j, name in enumerate(REWARD_TERMS)}
     return {
         "time_s": sim.k * sim.control_dt,
-        "heave_m": m[:, 0], "pitch_rad": m[:, 1], "roll_rad": m[:, 2],
-        "heave_rate_m_s": m[:, 3], "pitch_rate_rad_s": m[:, 4],
-        "roll_rate_rad_s": m[:, 5], "vertical_acc_m_s2": m[:, I_VERT_ACC],
-        "actuator_force_n": m[:, I_ACTUATOR], "base_force_n": cols(sim._sl_base),
-        "stroke_m": m[:, I_STROKE], "stroke_rate_m_s": m[:, I_STROKE_RATE],
-        "tyre_force_n": cols(sim._sl_tyre), "road_height_m": cols(sim._sl_road),
-        "jet_force_n": m[:, I_JET_FORCE], "flow_lps": m[:, I_FLOW],
-        "pose_rad": m[:, I_POSE], "n_clipped": sim.n_clipped.copy(),
-        "reward_terms": {name: t[:, j] for j, name in enumerate(REWARD_TERMS)},
+        "heave_m": m[:, 0].copy(), "pitch_rad": m[:, 1].copy(), "roll_rad": m[:, 2].copy(),
+        "heave_rate_m_s": m[:, 3].copy(), "pitch_rate_rad_s": m[:, 4].copy(),
+        "roll_rate_rad_s": m[:, 5].copy(), "vertical_acc_m_s2": m[:, I_VERT_ACC].copy(),
+        "actuator_force_n": m[:, I_ACTUATOR].copy(),
+        "base_force_n": out[:, sim._sl_base].copy(), "stroke_m": m[:, I_STROKE].copy(),
+        "stroke_rate_m_s": m[:, I_STROKE_RATE].copy(),
+        "tyre_force_n": out[:, sim._sl_tyre].copy(),
+        "road_height_m": out[:, sim._sl_road].copy(),
+        "jet_force_n": m[:, I_JET_FORCE].copy(), "flow_lps": m[:, I_FLOW].copy(),
+        "pose_rad": m[:, I_POSE].copy(), "n_clipped": sim.n_clipped.copy(),
+        "reward_terms": terms,
         "termination": np.asarray(TERMINATIONS, dtype=object)[sim.code],
     }
 

@@ -46,6 +46,7 @@ if TYPE_CHECKING:
     from .sim import TruckSim
 
 _ZERO = np.zeros(1, dtype=np.intp)
+assert I_FLOW == I_JET_FORCE + 1, "info_one reads the jet force and flow as one slice"
 _F32, _F64 = np.dtype(np.float32), np.dtype(np.float64)
 
 
