@@ -5,7 +5,8 @@ At N = 1 a numpy call costs ~1 µs, more than its arithmetic: the single env's s
 exogenous part, the reward terms with the limit check, and the observation's scaled reading
 as one compiled call each. The batched step (:meth:`truck_env.core.sim.TruckSim.step`) runs
 the last two over its rows in one pass (:func:`finish_rows`): numpy's strided passes over the
-columns cost ~0.35 ms at N = 4096, the pass ~0.05 ms. Both paths so give the same bits.
+columns cost ~0.37 ms on one core at N = 4096, the pass 0.28 ms over two threads (0.45 on
+one: the reading's divisions bound both). Both paths so give the same reward bits.
 """
 
 from __future__ import annotations
