@@ -324,11 +324,16 @@ def _law_range(i0: int, i1: int, width: int, law: int, c: np.ndarray, z: np.ndar
                r: np.ndarray, w: np.ndarray, road: np.ndarray, wp: np.ndarray,
                rows: np.ndarray, n_sub: int, lim: float, act0: int, tail: np.ndarray,
                base_out: np.ndarray, out: np.ndarray, reach: np.ndarray,
-               fed: np.ndarray, sens: SensorArgs, head0: int, geo: np.ndarray) -> None:
+               fed: np.ndarray, noise: np.ndarray, bias: np.ndarray, std: np.ndarray,
+               line: np.ndarray, delay: np.ndarray, q: np.ndarray, seen: np.ndarray,
+               sig_now: np.ndarray, head0: int, geo: np.ndarray) -> None:
     """:func:`run_law_loop` for trucks i0 … i1−1, blocks of ``width``. Blocks of one take a
     copy of the loop compiled for that width (a literal 1: the loops over a block's trucks
     fold away; with the BLAS plant step 6.7 -> 4.2 µs per truck and control step with
-    MADRC and a map per truck)."""
+    MADRC and a map per truck). The sensor arrays come flat, as in
+    ``truck_env.core.plant_loop._plant_range`` (a named tuple argument costs ~1 µs more a
+    call)."""
+    sens = SensorArgs(noise, bias, std, line, delay, q, seen, sig_now)
     if width == 1:
         _law_blocks(i0, i1, 1, law, c, z, start, d, x, meas, r, w, road, wp, rows, n_sub,
                     lim, act0, tail, base_out, out, reach, fed, sens, head0, geo)
@@ -378,5 +383,5 @@ def run_law_loop(law: int, c: np.ndarray, z: np.ndarray, start: np.ndarray, d: n
         raise ValueError("run_law_loop: only the ADRC law reads sensors in the loop")
     width = block_width(n, wp.shape[0])
     run_split(_law_range, n, width, law, c, z, start, d, x, meas, r, w, road, wp, rows, n_sub,
-              lim, act0, tail, base_out, out, reach, fed, sens, head0, geo, block=width,
+              lim, act0, tail, base_out, out, reach, fed, *sens, head0, geo, block=width,
               parallel_from=parallel_from(wp))

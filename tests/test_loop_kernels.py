@@ -130,8 +130,9 @@ def _loop_args(n_envs: int, unilateral: bool) -> tuple[list, list, list]:
     tyres = [np.full((n_envs, N_WHEELS), 1e-4) if unilateral else no,
              np.zeros((n_envs, N_WHEELS)) if unilateral else no]
     out = np.zeros((n_envs, w_plant.shape[2]))
-    exact = [*NO_SENSORS, NO_GEO]  # the loops' sensor arguments: exact sensors
-    return ([*law, out, *tyres, *exact], [*plant, out, *tyres, *NO_SENSORS],
+    sens, head0 = NO_SENSORS  # the loops' sensor arguments (flat): exact sensors
+    exact = [*sens, head0, NO_GEO]
+    return ([*law, out, *tyres, *exact], [*plant, out, *tyres, *sens, head0],
             [*law_lqr, out, *tyres, *exact])
 
 

@@ -259,10 +259,14 @@ def _plant_blocks(i0: int, i1: int, width: int, x: np.ndarray, meas: np.ndarray,
 def _plant_range(i0: int, i1: int, width: int, x: np.ndarray, meas: np.ndarray,
                  r: np.ndarray, w: np.ndarray, road: np.ndarray, wp: np.ndarray,
                  rows: np.ndarray, n_sub: int, lim: float, act0: int, tail: np.ndarray,
-                 out: np.ndarray, reach: np.ndarray, fed: np.ndarray, sens: SensorArgs,
-                 head0: int) -> None:
+                 out: np.ndarray, reach: np.ndarray, fed: np.ndarray, noise: np.ndarray,
+                 bias: np.ndarray, std: np.ndarray, line: np.ndarray, delay: np.ndarray,
+                 q: np.ndarray, seen: np.ndarray, sig_now: np.ndarray, head0: int) -> None:
     """:func:`run_plant` for trucks i0 … i1−1, blocks of ``width``; blocks of one in a copy
-    of the loop compiled for that width (as ``baselines.loop_kernel._law_range``)."""
+    of the loop compiled for that width (as ``baselines.loop_kernel._law_range``). The
+    sensor arrays come flat (the fields of :class:`SensorArgs`, rebuilt here): numba types
+    a named tuple argument in Python, ~1.9 µs a call against ~0.8 µs for its 8 arrays."""
+    sens = SensorArgs(noise, bias, std, line, delay, q, seen, sig_now)
     if width == 1:
         _plant_blocks(i0, i1, 1, x, meas, r, w, road, wp, rows, n_sub, lim, act0, tail, out,
                       reach, fed, sens, head0)
@@ -292,4 +296,4 @@ def run_plant(x: np.ndarray, meas: np.ndarray, r: np.ndarray, w: np.ndarray,
     sens, head0 = NO_SENSORS if sensing is None else sensing
     width = block_width(n, wp.shape[0])
     run_split(_plant_range, n, width, x, meas, r, w, road, wp, rows, n_sub, lim, act0, tail,
-              out, reach, fed, sens, head0, block=width, parallel_from=parallel_from(wp))
+              out, reach, fed, *sens, head0, block=width, parallel_from=parallel_from(wp))
