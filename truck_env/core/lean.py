@@ -46,6 +46,12 @@ def narrow_maps(w_control: np.ndarray, w_plant: np.ndarray, lay_p: Layout, n_ctr
             np.ascontiguousarray(plant[..., keep, :]))
 
 
+PRODUCT_ROWS = 64
+"""Rows per whole block of :func:`narrow_product`'s parts: a multiple of OpenBLAS's row
+unrolling, so that its edge rows (other kernels) are the same rows as in one product (a
+split at row 4095 or 333 changed bits, at 1000 or 2048 not; measured)."""
+
+
 def narrow_product(x: np.ndarray, a: np.ndarray, ext: np.ndarray, w: np.ndarray
                    ) -> np.ndarray:
     """``[x | a | ext] @ w`` (N, ·) for every truck, ``w`` one map shared by the trucks: in
@@ -56,7 +62,8 @@ def narrow_product(x: np.ndarray, a: np.ndarray, ext: np.ndarray, w: np.ndarray
     n = x.shape[0]
     inp = np.empty((n, x.shape[1] + a.shape[1] + ext.shape[1]))
     out = np.empty((n, w.shape[1]))
-    run_split(_product, n, x, np.asarray(a, dtype=float), ext, w, inp, out, block=64)
+    run_split(_product, n, x, np.asarray(a, dtype=float), ext, w, inp, out,
+              block=PRODUCT_ROWS)
     return out
 
 
@@ -64,9 +71,7 @@ def narrow_product(x: np.ndarray, a: np.ndarray, ext: np.ndarray, w: np.ndarray
 def _product(i0: int, i1: int, x: np.ndarray, a: np.ndarray, ext: np.ndarray, w: np.ndarray,
              inp: np.ndarray, out: np.ndarray) -> None:
     """Rows i0 … i1−1 of :func:`narrow_product`: ``inp`` = [x | a | ext], then one BLAS
-    product (parts start at multiples of 64 rows, a multiple of OpenBLAS's row unrolling:
-    its edge rows, which use other kernels, are then the same rows as in one product; a
-    split at row 4095 or 333 changed bits, at 1000 or 2048 not)."""
+    product (parts start at multiples of :data:`PRODUCT_ROWS`)."""
     s, na = x.shape[1], a.shape[1]
     for i in range(i0, i1):
         for c in range(s):
